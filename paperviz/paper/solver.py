@@ -1,0 +1,95 @@
+"""Advance a sheet by one time step: stateless, model + state + control in, state out.
+
+Backends: "numba" (the fast path) and "numpy" (the reference it is tested against).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from paperviz.errors import InvalidParameter, SimulationDiverged
+from paperviz.paper.control import GripControl
+from paperviz.paper.kernels import step_kernel
+from paperviz.paper.model import SheetModel
+from paperviz.paper.reference import substep_reference
+from paperviz.paper.state import SheetState
+
+Backend = Literal["numba", "numpy"]
+
+# Paper in a hand never moves this fast or this far; past it the solver has blown up.
+MAX_SPEED_M_S = 200.0
+MAX_DISTANCE_M = 100.0
+
+
+def effective_inv_mass(model: SheetModel, control: GripControl) -> np.ndarray:
+    """(N,) inverse masses with the gripped particles pinned (0)."""
+    w = model.particle_inv_mass.copy()
+    w[control.particle_ids] = 0.0
+    return w
+
+
+def step(
+    model: SheetModel,
+    state_in: SheetState,
+    state_out: SheetState,
+    control: GripControl,
+    *,
+    backend: Backend = "numba",
+) -> SheetState:
+    """Advance state_in by model.spec.dt_s into state_out (which may be state_in).
+
+    Raises SimulationDiverged (with the step number) if the result is not finite or runs
+    away; the state is then left as it was computed, for inspection.
+    """
+    spec = model.spec
+    if state_out is not state_in:
+        state_out.particle_q[:] = state_in.particle_q
+        state_out.particle_qd[:] = state_in.particle_qd
+        state_out.hinge_rest_angle[:] = state_in.hinge_rest_angle
+        state_out.hinge_stiffness[:] = state_in.hinge_stiffness
+        state_out.hinge_creased[:] = state_in.hinge_creased
+    q, qd = state_out.particle_q, state_out.particle_qd
+    t0 = state_in.time_s
+    t1 = t0 + spec.dt_s
+    w = effective_inv_mass(model, control)
+    grip_from = np.ascontiguousarray(control.targets(t0))
+    grip_to = np.ascontiguousarray(control.targets(t1))
+
+    if backend == "numba":
+        step_kernel(
+            q, qd, w, control.particle_ids, grip_from, grip_to,
+            model.distance_ids, model.distance_rest_len, model.distance_compliance,
+            model.rigid_distances, model.hinge_ids, state_out.hinge_rest_angle, state_out.hinge_stiffness, model.solve_hinges,
+            spec.gravity_m_s2, model.drag_rate_1_s, spec.dt_s, model.substeps, spec.iterations,
+            np.empty_like(q), np.empty(len(model.distance_ids)), np.empty(len(model.hinge_ids)),
+        )
+    elif backend == "numpy":
+        h = spec.dt_s / model.substeps
+        for s in range(model.substeps):
+            u = (s + 1.0) / model.substeps
+            substep_reference(
+                model, q, qd, w, control.particle_ids, grip_from + u * (grip_to - grip_from),
+                state_out.hinge_rest_angle, state_out.hinge_stiffness, h,
+            )
+    else:
+        raise InvalidParameter("backend", backend, "'numba' or 'numpy'")
+
+    state_out.step = state_in.step + 1
+    state_out.time_s = t1
+    check_finite(state_out)
+    return state_out
+
+
+def check_finite(state: SheetState) -> None:
+    """Raise SimulationDiverged if the state is non-finite or has run away."""
+    q, qd = state.particle_q, state.particle_qd
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise SimulationDiverged(state.step, "positions or velocities are not finite (NaN or inf)")
+    speed = float(np.sqrt(np.max(np.sum(qd * qd, axis=1)))) if len(qd) else 0.0
+    if speed > MAX_SPEED_M_S:
+        raise SimulationDiverged(state.step, f"a particle moves at {speed:.3g} m/s (limit {MAX_SPEED_M_S} m/s)")
+    reach = float(np.max(np.abs(q))) if len(q) else 0.0
+    if reach > MAX_DISTANCE_M:
+        raise SimulationDiverged(state.step, f"a particle is {reach:.3g} m from the origin (limit {MAX_DISTANCE_M} m)")

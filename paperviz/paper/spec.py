@@ -1,0 +1,241 @@
+"""Paper sheet specification: sizes, mass, stiffness and solver settings, with presets.
+
+All values are SI: metres, kilograms, seconds, N·m. The grid is nx particles along x (the
+edge α) by ny particles along y (the edge β).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+from paperviz.errors import InvalidParameter
+
+BendingModelName = Literal["physical", "faithful"]
+
+# Printing paper measured at t ≈ 110 µm, E ≈ 2.9 GPa for 80 g/m² (Sci. Rep. 4:6275, table 2).
+REFERENCE_GRAMMAGE_G_M2 = 80.0
+REFERENCE_THICKNESS_M = 110e-6
+YOUNGS_MODULUS_PA = 2.9e9
+PAPER_DENSITY_KG_M3 = REFERENCE_GRAMMAGE_G_M2 * 1e-3 / REFERENCE_THICKNESS_M  # ≈ 727
+
+# The seed paper's sheet: 0.1 kg/s of linear drag on an 18 cm square, kept per unit area.
+DRAG_PER_AREA_KG_S_M2 = 0.1 / (0.18 * 0.18)
+
+
+def thickness_from_grammage(grammage_g_m2: float) -> float:
+    """Sheet thickness (m) of paper with the reference density."""
+    return grammage_g_m2 * 1e-3 / PAPER_DENSITY_KG_M3
+
+
+def bending_rigidity_from_grammage(grammage_g_m2: float) -> float:
+    """Bending rigidity D = E·t³/12 (N·m) for copy paper of the given grammage."""
+    t = thickness_from_grammage(grammage_g_m2)
+    return YOUNGS_MODULUS_PA * t**3 / 12.0
+
+
+def stretch_stiffness_from_grammage(grammage_g_m2: float) -> float:
+    """In-plane stiffness E·t (N/m) of the sheet."""
+    return YOUNGS_MODULUS_PA * thickness_from_grammage(grammage_g_m2)
+
+
+@dataclass(frozen=True)
+class PaperSpec:
+    """A sheet of paper and the settings its simulation runs with.
+
+    size_x_m, size_y_m: lengths of the edges α (along x) and β (along y).
+    nx, ny: particles along x and y (at least 3 each).
+    mass_kg: total mass, spread evenly over the particles.
+    bending_rigidity_nm: D for bending with curvature along x (N·m); along y it is
+        D · bending_anisotropy (paper is stiffer across the grain, up to about 2:1).
+    stretch_stiffness_n_m: in-plane stiffness E·t (N/m) of the physical model.
+    drag_kg_s: linear air drag coefficient for the whole sheet, F = -c·v (kg/s).
+    bending_model: "physical" (XPBD, hinge bending from D) or "faithful" (the seed paper's
+        PBD with distance constraints for bending).
+    substeps, iterations: per time step dt_s; the physical model converges best with many
+        substeps of one iteration, the faithful one uses the paper's 1 step × 100 iterations.
+        substeps = 0 lets the model choose enough substeps for its stiffest hinge.
+    """
+
+    name: str
+    size_x_m: float
+    size_y_m: float
+    nx: int
+    ny: int
+    mass_kg: float
+    bending_rigidity_nm: float
+    stretch_stiffness_n_m: float
+    drag_kg_s: float
+    bending_model: BendingModelName = "physical"
+    bending_anisotropy: float = 1.0
+    gravity_m_s2: float = 9.81
+    dt_s: float = 0.001
+    substeps: int = 0
+    iterations: int = 1
+    grammage_g_m2: float = field(default=REFERENCE_GRAMMAGE_G_M2)
+
+    def __post_init__(self) -> None:
+        _positive("size_x_m", self.size_x_m, "a finite length > 0 m")
+        _positive("size_y_m", self.size_y_m, "a finite length > 0 m")
+        _grid("nx", self.nx)
+        _grid("ny", self.ny)
+        _positive("mass_kg", self.mass_kg, "a finite mass > 0 kg")
+        _positive("bending_rigidity_nm", self.bending_rigidity_nm, "a finite rigidity > 0 N·m")
+        _positive("stretch_stiffness_n_m", self.stretch_stiffness_n_m, "a finite stiffness > 0 N/m")
+        _positive("bending_anisotropy", self.bending_anisotropy, "a finite ratio > 0")
+        _positive("dt_s", self.dt_s, "a finite time step > 0 s")
+        _positive("grammage_g_m2", self.grammage_g_m2, "a finite grammage > 0 g/m²")
+        _non_negative("drag_kg_s", self.drag_kg_s, "a finite coefficient ≥ 0 kg/s")
+        _non_negative("gravity_m_s2", self.gravity_m_s2, "a finite acceleration ≥ 0 m/s²")
+        if self.bending_model not in ("physical", "faithful"):
+            raise InvalidParameter("bending_model", self.bending_model, "'physical' or 'faithful'")
+        for name, low in (("substeps", 0), ("iterations", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 10_000:
+                raise InvalidParameter(name, value, f"an integer from {low} to 10000")
+
+    @property
+    def area_m2(self) -> float:
+        return self.size_x_m * self.size_y_m
+
+    @property
+    def spacing_x_m(self) -> float:
+        return self.size_x_m / (self.nx - 1)
+
+    @property
+    def spacing_y_m(self) -> float:
+        return self.size_y_m / (self.ny - 1)
+
+    @property
+    def particle_count(self) -> int:
+        return self.nx * self.ny
+
+    def with_(self, **changes: object) -> "PaperSpec":
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def rotated(self) -> "PaperSpec":
+        """The same sheet gripped the other way round: α and β swap."""
+        return replace(
+            self,
+            size_x_m=self.size_y_m,
+            size_y_m=self.size_x_m,
+            nx=self.ny,
+            ny=self.nx,
+            bending_rigidity_nm=self.bending_rigidity_nm * self.bending_anisotropy,
+            bending_anisotropy=1.0 / self.bending_anisotropy,
+        )
+
+
+def _finite(name: str, value: object, allowed: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InvalidParameter(name, value, allowed)
+    return float(value)
+
+
+def _positive(name: str, value: object, allowed: str) -> None:
+    if _finite(name, value, allowed) <= 0.0:
+        raise InvalidParameter(name, value, allowed)
+
+
+def _non_negative(name: str, value: object, allowed: str) -> None:
+    if _finite(name, value, allowed) < 0.0:
+        raise InvalidParameter(name, value, allowed)
+
+
+def _grid(name: str, value: object) -> None:
+    allowed = "an integer from 3 to 512 (grids under 3×3 cannot bend)"
+    if isinstance(value, bool) or not isinstance(value, int) or not 3 <= value <= 512:
+        raise InvalidParameter(name, value, allowed)
+
+
+def custom_paper(
+    size_x_m: float,
+    size_y_m: float,
+    *,
+    grammage_g_m2: float = REFERENCE_GRAMMAGE_G_M2,
+    nx: int | None = None,
+    ny: int | None = None,
+    target_spacing_m: float = 0.0175,
+    bending_rigidity_nm: float | None = None,
+    name: str = "custom",
+    **settings: object,
+) -> PaperSpec:
+    """A sheet of a given size and grammage; mass and stiffness follow from the grammage.
+
+    Grid sizes not given are chosen so the cells are close to target_spacing_m square.
+    """
+    _positive("size_x_m", size_x_m, "a finite length > 0 m")
+    _positive("size_y_m", size_y_m, "a finite length > 0 m")
+    _positive("grammage_g_m2", grammage_g_m2, "a finite grammage > 0 g/m²")
+    _positive("target_spacing_m", target_spacing_m, "a finite spacing > 0 m")
+    if nx is None:
+        nx = max(3, round(size_x_m / target_spacing_m) + 1)
+    if ny is None:
+        ny = max(3, round(size_y_m / size_x_m * (nx - 1)) + 1)
+    area = size_x_m * size_y_m
+    return PaperSpec(
+        name=name,
+        size_x_m=size_x_m,
+        size_y_m=size_y_m,
+        nx=nx,
+        ny=ny,
+        mass_kg=grammage_g_m2 * 1e-3 * area,
+        bending_rigidity_nm=(
+            bending_rigidity_from_grammage(grammage_g_m2)
+            if bending_rigidity_nm is None
+            else bending_rigidity_nm
+        ),
+        stretch_stiffness_n_m=stretch_stiffness_from_grammage(grammage_g_m2),
+        drag_kg_s=DRAG_PER_AREA_KG_S_M2 * area,
+        grammage_g_m2=grammage_g_m2,
+        **settings,  # type: ignore[arg-type]
+    )
+
+
+def _paper_sim() -> PaperSpec:
+    # The seed paper's own sheet: 13×13 at 0.015 m, 5 g, drag 0.1, 1 ms × 100 iterations.
+    side = 0.015 * 12
+    return PaperSpec(
+        name="paper-sim",
+        size_x_m=side,
+        size_y_m=side,
+        nx=13,
+        ny=13,
+        mass_kg=0.005,
+        bending_rigidity_nm=bending_rigidity_from_grammage(REFERENCE_GRAMMAGE_G_M2),
+        stretch_stiffness_n_m=stretch_stiffness_from_grammage(REFERENCE_GRAMMAGE_G_M2),
+        drag_kg_s=0.1,
+        bending_model="faithful",
+        dt_s=0.001,
+        substeps=1,
+        iterations=100,
+        grammage_g_m2=0.005e3 / (side * side),
+    )
+
+
+# ISO and US sizes, short edge along x (α) as the seed paper's A4 was gripped.
+_SIZES_M = {
+    "A4": (0.210, 0.297),
+    "A5": (0.148, 0.210),
+    "B5": (0.182, 0.257),
+    "Letter": (0.216, 0.279),
+}
+
+PRESETS: tuple[str, ...] = ("paper-sim", *_SIZES_M)
+
+
+def paper_preset(name: str, **overrides: object) -> PaperSpec:
+    """A named sheet (`paper-sim`, `A4`, `A5`, `B5`, `Letter`), optionally with changes.
+
+    Overrides may be any PaperSpec field, or `grammage_g_m2` for the real sizes (mass and
+    stiffness then follow from it unless given too).
+    """
+    if name == "paper-sim":
+        spec = _paper_sim()
+        return spec.with_(**overrides) if overrides else spec
+    if name not in _SIZES_M:
+        raise InvalidParameter("paper", name, "one of " + ", ".join(PRESETS))
+    size_x, size_y = _SIZES_M[name]
+    return custom_paper(size_x, size_y, name=name, **overrides)  # type: ignore[arg-type]
