@@ -14,7 +14,7 @@ console = Console()
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: validate, demo, and more as the project grows."""
+    """Subcommands: validate, demo."""
 
 
 @app.command()
@@ -33,6 +33,55 @@ def validate(as_json: bool = typer.Option(False, "--json", help="Print one JSON 
         table.add_row(c.name, c.grid, f"{c.simulated * 1e3:.3f}", f"{c.reference * 1e3:.3f}",
                       c.reference_model, f"{c.relative_error:.1%}")
     console.print(table)
+
+
+@app.command()
+def demo(
+    scenario: str = typer.Option("staged", help="A scripted scenario: " + "two-handed: straight, precurve-up, "
+                                 "precurve-down, direct, staged; one-handed: swing-fast, swing-slow."),
+    seed: int = typer.Option(0, help="Seed of the sheet's random imperfections."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Run one scripted control-point scenario headless and say what the sheet did."""
+    from paperviz.control.scripted import ONE_HAND_SCRIPTS, TWO_HAND_SCRIPTS, run_one_hand, run_two_hand
+    from paperviz.errors import PaperVizError
+
+    if scenario not in TWO_HAND_SCRIPTS and scenario not in ONE_HAND_SCRIPTS:
+        names = ", ".join([*TWO_HAND_SCRIPTS, *ONE_HAND_SCRIPTS])
+        typer.echo(f"error: unknown scenario {scenario!r}: choose one of {names}", err=True)
+        raise typer.Exit(2)
+    table = TWO_HAND_SCRIPTS if scenario in TWO_HAND_SCRIPTS else ONE_HAND_SCRIPTS
+    runner = run_two_hand if scenario in TWO_HAND_SCRIPTS else run_one_hand
+    try:
+        with console.status(f"simulating {scenario}…", spinner="dots") if not as_json else _nothing():
+            result = runner(scenario, seed)
+    except PaperVizError as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(2) from None
+    if as_json:
+        typer.echo(json.dumps(result.to_dict()))
+        return
+    script = table[scenario]
+    console.print(f"[bold]{scenario}[/bold]: {script.description}")
+    changes = result.run.shape_changes(result.settle_s)
+    console.print("shape sequence: " + " → ".join(s for s, _ in changes))
+    for s, t in changes:
+        console.print(f"  {t:6.3f} s  shape {s}")
+    if result.creased:
+        first = result.run.creases[0]
+        console.print(f"[red]crease formed[/red] at {first.time_s:.3f} s on a grid line parallel to {first.line} "
+                      f"at x={first.x_m * 1e3:+.1f} mm, y={first.y_m * 1e3:+.1f} mm "
+                      f"({len(result.run.creases)} creased grid edges)")
+    else:
+        console.print("[green]no crease[/green]")
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
 
 
 def main() -> None:

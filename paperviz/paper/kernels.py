@@ -131,6 +131,8 @@ def _solve_hinges(q, w, ids, rest, stiffness, lam, h2):
             + w2 * (g[2, 0] ** 2 + g[2, 1] ** 2 + g[2, 2] ** 2)
             + w3 * (g[3, 0] ** 2 + g[3, 1] ** 2 + g[3, 2] ** 2)
         )
+        if stiffness[k] <= 0.0:
+            continue  # a hinge with no stiffness resists nothing
         alpha = 1.0 / (stiffness[k] * h2)
         denom += alpha
         dl = (-c - alpha * lam[k]) / denom

@@ -56,9 +56,11 @@ def substep_reference(
             ids = model.hinge_ids[sl]
             theta, grad = hinge_angles_and_gradients(q, ids)
             w = inv_mass[ids]  # (h, 4)
-            alpha = 1.0 / (hinge_stiffness[sl] * h * h)
+            stiff = hinge_stiffness[sl]
+            active = stiff > 0.0  # a hinge with no stiffness resists nothing
+            alpha = 1.0 / (np.where(active, stiff, 1.0) * h * h)
             denom = np.sum(w * np.sum(grad * grad, axis=2), axis=1) + alpha
-            dl = (-wrap_angle(theta - hinge_rest[sl]) - alpha * lam_h[sl]) / denom
+            dl = np.where(active, (-wrap_angle(theta - hinge_rest[sl]) - alpha * lam_h[sl]) / denom, 0.0)
             lam_h[sl] += dl
             for k in range(4):
                 q[ids[:, k]] += (w[:, k] * dl)[:, None] * grad[:, k]

@@ -44,7 +44,9 @@ def step(
     away; the state is then left as it was computed, for inspection.
     """
     spec = model.spec
+    check_compatible(model, state_in, control)
     if state_out is not state_in:
+        check_compatible(model, state_out, control)
         state_out.particle_q[:] = state_in.particle_q
         state_out.particle_qd[:] = state_in.particle_qd
         state_out.hinge_rest_angle[:] = state_in.hinge_rest_angle
@@ -80,6 +82,22 @@ def step(
     state_out.time_s = t1
     check_finite(state_out)
     return state_out
+
+
+def check_compatible(model: SheetModel, state: SheetState, control: GripControl) -> None:
+    """Raise InvalidParameter unless state and control fit the model (kernels trust them)."""
+    n, h = model.particle_count, len(model.hinge_ids)
+    for name, arr, shape in (
+        ("state.particle_q", state.particle_q, (n, 3)),
+        ("state.particle_qd", state.particle_qd, (n, 3)),
+        ("state.hinge_rest_angle", state.hinge_rest_angle, (h,)),
+        ("state.hinge_stiffness", state.hinge_stiffness, (h,)),
+    ):
+        if arr.shape != shape or arr.dtype != np.float64 or not arr.flags.c_contiguous:
+            raise InvalidParameter(name, f"{arr.dtype}{arr.shape}", f"a C-contiguous float64 array of shape {shape}")
+    ids = control.particle_ids
+    if len(ids) and (ids.min() < 0 or ids.max() >= n):
+        raise InvalidParameter("control.particle_ids", f"[{ids.min()}..{ids.max()}]", f"particle ids in 0..{n - 1}")
 
 
 def check_finite(state: SheetState) -> None:

@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
+import numpy as np
+
 from paperviz.errors import InvalidParameter
 
 BendingModelName = Literal["physical", "faithful"]
@@ -92,7 +94,7 @@ class PaperSpec:
             raise InvalidParameter("bending_model", self.bending_model, "'physical' or 'faithful'")
         for name, low in (("substeps", 0), ("iterations", 1)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 10_000:
+            if not _is_int(value) or not low <= value <= 10_000:
                 raise InvalidParameter(name, value, f"an integer from {low} to 10000")
 
     @property
@@ -129,7 +131,7 @@ class PaperSpec:
 
 
 def _finite(name: str, value: object, allowed: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
         raise InvalidParameter(name, value, allowed)
     return float(value)
 
@@ -144,9 +146,13 @@ def _non_negative(name: str, value: object, allowed: str) -> None:
         raise InvalidParameter(name, value, allowed)
 
 
+def _is_int(value: object) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
 def _grid(name: str, value: object) -> None:
     allowed = "an integer from 3 to 512 (grids under 3×3 cannot bend)"
-    if isinstance(value, bool) or not isinstance(value, int) or not 3 <= value <= 512:
+    if not _is_int(value) or not 3 <= value <= 512:  # type: ignore[operator]
         raise InvalidParameter(name, value, allowed)
 
 
@@ -175,22 +181,23 @@ def custom_paper(
     if ny is None:
         ny = max(3, round(size_y_m / size_x_m * (nx - 1)) + 1)
     area = size_x_m * size_y_m
+    derived: dict[str, object] = dict(
+        mass_kg=grammage_g_m2 * 1e-3 * area,
+        bending_rigidity_nm=(
+            bending_rigidity_from_grammage(grammage_g_m2) if bending_rigidity_nm is None else bending_rigidity_nm
+        ),
+        stretch_stiffness_n_m=stretch_stiffness_from_grammage(grammage_g_m2),
+        drag_kg_s=DRAG_PER_AREA_KG_S_M2 * area,
+    )
+    derived.update(settings)  # anything given explicitly wins over what the grammage implies
     return PaperSpec(
         name=name,
         size_x_m=size_x_m,
         size_y_m=size_y_m,
         nx=nx,
         ny=ny,
-        mass_kg=grammage_g_m2 * 1e-3 * area,
-        bending_rigidity_nm=(
-            bending_rigidity_from_grammage(grammage_g_m2)
-            if bending_rigidity_nm is None
-            else bending_rigidity_nm
-        ),
-        stretch_stiffness_n_m=stretch_stiffness_from_grammage(grammage_g_m2),
-        drag_kg_s=DRAG_PER_AREA_KG_S_M2 * area,
         grammage_g_m2=grammage_g_m2,
-        **settings,  # type: ignore[arg-type]
+        **derived,  # type: ignore[arg-type]
     )
 
 
@@ -226,16 +233,19 @@ _SIZES_M = {
 PRESETS: tuple[str, ...] = ("paper-sim", *_SIZES_M)
 
 
-def paper_preset(name: str, **overrides: object) -> PaperSpec:
+def paper_preset(preset: str, /, **overrides: object) -> PaperSpec:
     """A named sheet (`paper-sim`, `A4`, `A5`, `B5`, `Letter`), optionally with changes.
 
-    Overrides may be any PaperSpec field, or `grammage_g_m2` for the real sizes (mass and
-    stiffness then follow from it unless given too).
+    Overrides may be any PaperSpec field. For the real sizes `grammage_g_m2` also sets the
+    mass and stiffness it implies (unless those are given too). `paper-sim` keeps the seed
+    paper's own numbers: 5 g on an 18 cm square (154 g/m²), with the bending rigidity of
+    80 g/m² copy paper, so there the grammage is only a label.
     """
-    if name == "paper-sim":
+    if preset == "paper-sim":
         spec = _paper_sim()
         return spec.with_(**overrides) if overrides else spec
-    if name not in _SIZES_M:
-        raise InvalidParameter("paper", name, "one of " + ", ".join(PRESETS))
-    size_x, size_y = _SIZES_M[name]
-    return custom_paper(size_x, size_y, name=name, **overrides)  # type: ignore[arg-type]
+    if preset not in _SIZES_M:
+        raise InvalidParameter("paper", preset, "one of " + ", ".join(PRESETS))
+    size_x, size_y = _SIZES_M[preset]
+    overrides.setdefault("name", preset)
+    return custom_paper(size_x, size_y, **overrides)  # type: ignore[arg-type]

@@ -1,0 +1,152 @@
+"""Sheet solver speed on one core: µs per step and real-time factor.
+
+Scene: the sheet gripped along one α edge, held still, started from rest. Each row warms
+up first (JIT compile, the first swing), then takes the best of 3 timed runs.
+
+    .venv/bin/python bench/sim.py          # a table
+    .venv/bin/python bench/sim.py --json   # one JSON object, last line of stdout
+"""
+
+from __future__ import annotations
+
+import os
+
+# One core: numba reads this at import, and the kernels are serial anyway.
+os.environ["NUMBA_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from paperviz.paper import GripControl, Keyframes, SheetState, build_model, paper_preset  # noqa: E402
+from paperviz.paper.model import SheetModel  # noqa: E402
+from paperviz.paper.solver import step  # noqa: E402
+from paperviz.paper.spec import PaperSpec  # noqa: E402
+
+REPEATS = 3
+TARGET_FAITHFUL_RTF = 2.0
+PYPBD_US_PER_STEP = 2800.0
+BASELINE_NOTE = (
+    "pypbd (C++ PBD library) took ~2.8 ms/step on the same 13x13 faithful scene, "
+    "measured earlier on this 2-core machine (ARCHITECTURE.md §8)"
+)
+PAPER_SPACING_M = 0.015
+
+
+@dataclass(frozen=True)
+class Run:
+    """What to time: a spec on a backend, `warmup` untimed steps then `steps` per repeat."""
+
+    spec: PaperSpec
+    steps: int
+    warmup: int = 200
+    backend: str = "numba"
+
+
+def edge_grip(model: SheetModel) -> GripControl:
+    """The α edge at y min held still at its rest positions."""
+    ids = model.edge_alpha(0)
+    return GripControl(ids, Keyframes(np.zeros(1), model.particle_q_rest[ids][None]))
+
+
+def seconds_per_step(run: Run) -> tuple[SheetModel, float]:
+    """Best-of-REPEATS wall time (s) of one step, continuing one simulation from rest."""
+    model = build_model(run.spec)
+    control = edge_grip(model)
+    state = SheetState.rest(model)
+    for _ in range(run.warmup):
+        step(model, state, state, control, backend=run.backend)
+    best = float("inf")
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        for _ in range(run.steps):
+            step(model, state, state, control, backend=run.backend)
+        best = min(best, (time.perf_counter() - start) / run.steps)
+    return model, best
+
+
+def scaled(spec: PaperSpec, n: int) -> PaperSpec:
+    """The paper-sim sheet on an n×n grid at the same spacing and per-particle mass."""
+    side = PAPER_SPACING_M * (n - 1)
+    scale = n * n / spec.particle_count
+    # Drag scales with mass too, so c/M (the terminal speed) is the paper's.
+    return spec.with_(nx=n, ny=n, size_x_m=side, size_y_m=side,
+                      mass_kg=spec.mass_kg * scale, drag_kg_s=spec.drag_kg_s * scale)
+
+
+def measure() -> dict:
+    faithful = paper_preset("paper-sim")
+    physical = paper_preset("paper-sim", bending_model="physical", iterations=1, substeps=0)
+
+    _, t_faithful = seconds_per_step(Run(faithful, steps=2000))
+    physical_model, t_physical = seconds_per_step(Run(physical, steps=2000))
+    _, t_numpy = seconds_per_step(Run(faithful, steps=10, warmup=3, backend="numpy"))
+
+    scaling = []
+    for n, steps in ((13, 2000), (25, 500), (49, 150)):
+        model, t = seconds_per_step(Run(scaled(faithful, n), steps=steps))
+        constraints = len(model.distance_ids)
+        scaling.append({
+            "grid": f"{n}x{n}",
+            "constraints": constraints,
+            "us_per_step": t * 1e6,
+            "us_per_constraint": t * 1e6 / constraints,
+            "rtf": faithful.dt_s / t,
+        })
+    ratio = scaling[-1]["us_per_constraint"] / scaling[0]["us_per_constraint"]
+
+    return {
+        "faithful_us_per_step": t_faithful * 1e6,
+        "faithful_rtf": faithful.dt_s / t_faithful,
+        "physical_us_per_step": t_physical * 1e6,
+        "physical_rtf": physical.dt_s / t_physical,
+        "physical_substeps": physical_model.substeps,
+        "numpy_reference_us_per_step": t_numpy * 1e6,
+        "scaling": scaling,
+        "scaling_linear": bool(0.5 <= ratio <= 2.0),
+        "target_faithful_rtf": TARGET_FAITHFUL_RTF,
+        "baseline_note": BASELINE_NOTE,
+    }
+
+
+def print_table(r: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="paperviz sheet solver, one core, 13x13 unless noted")
+    for col in ("case", "µs/step", "real-time factor", "note"):
+        table.add_column(col)
+    table.add_row("faithful, 1 ms × 100 it.", f"{r['faithful_us_per_step']:.0f}", f"{r['faithful_rtf']:.2f}",
+                  f"target ≥ {r['target_faithful_rtf']}")
+    table.add_row("physical (XPBD)", f"{r['physical_us_per_step']:.0f}", f"{r['physical_rtf']:.2f}",
+                  f"{r['physical_substeps']} substeps × 1 it.")
+    table.add_row("numpy ref., faithful", f"{r['numpy_reference_us_per_step']:.0f}",
+                  f"{1e3 / r['numpy_reference_us_per_step']:.3f}", "")
+    for s in r["scaling"]:
+        table.add_row(f"faithful {s['grid']}", f"{s['us_per_step']:.0f}", f"{s['rtf']:.2f}",
+                      f"{s['constraints']} constraints, {s['us_per_constraint'] * 1e3:.0f} ns each")
+    console = Console()
+    console.print(table)
+    console.print(f"scaling linear (ns/constraint 49x49 within 2x of 13x13): {r['scaling_linear']}")
+    console.print(f"baseline: {r['baseline_note']}; faithful is "
+                  f"{PYPBD_US_PER_STEP / r['faithful_us_per_step']:.1f}x faster")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    result = measure()
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print_table(result)
+
+
+if __name__ == "__main__":
+    main()

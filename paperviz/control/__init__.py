@@ -1,0 +1,1 @@
+"""Control: scripted control-point scenarios now; phase programs and operations later."""

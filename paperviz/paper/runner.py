@@ -1,0 +1,115 @@
+"""Run a sheet under a grip control for a while, watching shapes and creases."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import numpy as np
+
+from paperviz.paper.control import GripControl
+from paperviz.paper.crease import CreaseEvent, CreaseMonitor, CreaseThresholds
+from paperviz.paper.model import SheetModel
+from paperviz.paper.shapes import EdgeCurvatures, classify_bends, edge_curvatures
+from paperviz.paper.solver import Backend, step
+from paperviz.paper.state import SheetState
+
+# A shape must last this long to count in a sequence: shorter runs are transients of a
+# switch between two shapes, not a shape the sheet was in (C itself lasts tens of ms).
+MIN_DWELL_S = 0.010
+
+
+@dataclass(frozen=True)
+class ShapeSample:
+    time_s: float
+    shape: str
+    curvatures: EdgeCurvatures
+
+
+@dataclass
+class SheetRun:
+    """What a run saw: shape samples, creases and the final state."""
+
+    samples: list[ShapeSample] = field(default_factory=list)
+    creases: list[CreaseEvent] = field(default_factory=list)
+    final: SheetState | None = None
+
+    def shape_sequence(self, since_s: float = 0.0, min_dwell_s: float = MIN_DWELL_S) -> list[str]:
+        """Shapes in order from since_s, consecutive repeats removed and transients dropped."""
+        return [s for s, _t in self.shape_changes(since_s, min_dwell_s)]
+
+    def shape_changes(self, since_s: float = 0.0, min_dwell_s: float = MIN_DWELL_S) -> list[tuple[str, float]]:
+        """(shape, time it began) for each shape that lasted at least min_dwell_s."""
+        runs: list[list] = []  # [shape, start, end]
+        for s in self.samples:
+            if s.time_s < since_s:
+                continue
+            if runs and runs[-1][0] == s.shape:
+                runs[-1][2] = s.time_s
+            else:
+                runs.append([s.shape, s.time_s, s.time_s])
+        kept = [r for i, r in enumerate(runs) if r[2] - r[1] >= min_dwell_s or i == len(runs) - 1]
+        out: list[tuple[str, float]] = []
+        for shape, start, _end in kept:
+            if not out or out[-1][0] != shape:
+                out.append((shape, start))
+        return out
+
+    @property
+    def creased(self) -> bool:
+        return bool(self.creases)
+
+    @property
+    def final_shape(self) -> str:
+        return self.samples[-1].shape if self.samples else "C"
+
+
+def simulate(
+    model: SheetModel,
+    state: SheetState,
+    control: GripControl,
+    duration_s: float,
+    *,
+    sample_every: int = 1,
+    thresholds: CreaseThresholds | None = None,
+    backend: Backend = "numba",
+    on_step: Callable[[SheetState], None] | None = None,
+) -> SheetRun:
+    """Step the sheet for duration_s, classifying its shape every `sample_every` steps."""
+    run = SheetRun()
+    monitor = CreaseMonitor(model, thresholds or CreaseThresholds())
+    for _ in iter_steps(model, state, control, duration_s, backend=backend):
+        run.creases.extend(monitor.update(state))
+        if state.step % sample_every == 0:
+            c = edge_curvatures(model, state.particle_q)
+            run.samples.append(ShapeSample(state.time_s, classify_bends(c.alpha_bend, c.beta_bend), c))
+        if on_step is not None:
+            on_step(state)
+    run.final = state
+    return run
+
+
+def iter_steps(
+    model: SheetModel, state: SheetState, control: GripControl, duration_s: float, *, backend: Backend = "numba"
+) -> Iterator[SheetState]:
+    """Advance state in place step by step for duration_s, yielding it after each step."""
+    n = int(round(duration_s / model.spec.dt_s))
+    for _ in range(n):
+        step(model, state, state, control, backend=backend)
+        yield state
+
+
+def perturbed_rest(model: SheetModel, rng: np.random.Generator, sigma_m: float, bow_sigma_m: float = 0.0) -> SheetState:
+    """The flat rest state, imperfect as real paper is.
+
+    Every particle moves by N(0, sigma_m) along z, and the sheet gets a gentle bow along x
+    (a half sine, zero at the β edges) of height N(0, bow_sigma_m).
+    """
+    state = SheetState.rest(model)
+    q = state.particle_q
+    q[:, 2] += rng.normal(0.0, sigma_m, model.particle_count)
+    if bow_sigma_m > 0.0:
+        x = q[:, 0]
+        u = (x - x.min()) / max(x.max() - x.min(), 1e-12)
+        q[:, 2] += rng.normal(0.0, bow_sigma_m) * np.sin(np.pi * u)
+    return state

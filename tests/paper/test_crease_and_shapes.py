@@ -1,0 +1,107 @@
+"""Creases and the five shapes, on sheets bent into known shapes by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from paperviz.paper import SheetState, build_model, paper_preset
+from paperviz.paper.crease import CreaseMonitor, fold_angles
+from paperviz.paper.shapes import classify, classify_bends, compress_sequence, edge_curvatures
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_model(paper_preset("paper-sim", bending_model="physical", iterations=1, substeps=0))
+
+
+def cylinder(model, radius_m: float, axis: str, up: bool) -> np.ndarray:
+    """Rest positions wrapped onto a cylinder (arc length kept), bulging up or down."""
+    q = model.particle_q_rest.copy()
+    k = 0 if axis == "alpha" else 1  # coordinate that runs along the bent edge
+    s = q[:, k].copy()
+    sign = 1.0 if up else -1.0
+    q[:, k] = radius_m * np.sin(s / radius_m)
+    q[:, 2] = sign * (radius_m * np.cos(s / radius_m) - radius_m)
+    return q
+
+
+def fold(model, angle_rad: float, at_ix: int) -> np.ndarray:
+    """Rest positions folded sharply along the grid line x = x(at_ix), wings raised."""
+    q = model.particle_q_rest.copy()
+    x0 = q[model.index(at_ix, 0), 0]
+    half = angle_rad / 2
+    for side in (-1, 1):
+        sel = (q[:, 0] - x0) * side > 0
+        d = np.abs(q[sel, 0] - x0)
+        q[sel, 0] = x0 + side * d * np.cos(half)
+        q[sel, 2] = d * np.sin(half)
+    return q
+
+
+@pytest.mark.parametrize(
+    "axis, up, shape", [("alpha", True, "A"), ("alpha", False, "B"), ("beta", True, "D"), ("beta", False, "E")]
+)
+def test_a_bent_sheet_is_classified_by_which_edge_bulges_which_way(model, axis, up, shape):
+    q = cylinder(model, 0.1, axis, up)
+    assert classify(model, q) == shape
+
+
+def test_the_flat_sheet_is_shape_c_and_its_edges_have_no_curvature(model):
+    c = edge_curvatures(model, model.particle_q_rest)
+    assert classify(model, model.particle_q_rest) == "C"
+    assert abs(c.alpha) < 1e-9 and abs(c.beta) < 1e-9
+
+
+def test_signed_curvature_matches_the_cylinder_radius(model):
+    c = edge_curvatures(model, cylinder(model, 0.2, "alpha", True))
+    assert c.alpha == pytest.approx(1 / 0.2, rel=0.02)
+    assert abs(c.beta) < 1e-6
+    c = edge_curvatures(model, cylinder(model, 0.2, "beta", False))
+    assert c.beta == pytest.approx(-1 / 0.2, rel=0.02)
+
+
+def test_the_shape_keeps_its_sign_when_the_sheet_is_turned_over_in_space(model):
+    # Material sign: a sagging sheet hanging steeply is still D, however it is oriented.
+    q = cylinder(model, 0.1, "beta", True)
+    rot = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float)  # 90° about x
+    assert classify(model, q @ rot.T) == "D"
+
+
+def test_classify_bends_lets_the_more_curved_edge_decide():
+    assert classify_bends(0.5, 0.1) == "A"
+    assert classify_bends(-0.5, 0.4) == "B"
+    assert classify_bends(0.1, 0.9) == "D"
+    assert classify_bends(0.1, -0.9) == "E"
+    assert classify_bends(0.1, -0.1) == "C"
+
+
+def test_compress_sequence_drops_consecutive_repeats():
+    assert compress_sequence(list("DDDBBCCA")) == ["D", "B", "C", "A"]
+
+
+def test_a_sharp_fold_on_one_grid_line_becomes_a_plastic_crease(model):
+    state = SheetState.rest(model)
+    state.particle_q[:] = fold(model, 1.6, at_ix=6)
+    state.step, state.time_s = 42, 0.042
+    monitor = CreaseMonitor(model)
+    events = monitor.update(state)
+    assert events and monitor.creased
+    assert {e.line for e in events} == {"y"}
+    assert all(abs(e.x_m - model.particle_q_rest[model.index(6, 0), 0]) < 1e-9 for e in events)
+    assert all(e.step == 42 and e.time_s == pytest.approx(0.042) for e in events)
+    creased = state.hinge_creased
+    assert creased.any()
+    # Plastic: the rest angle moved toward the fold and the hinge got weaker.
+    assert np.all(np.abs(state.hinge_rest_angle[creased]) > 0.5)
+    assert np.all(state.hinge_stiffness[creased] < model.hinge_stiffness[creased])
+    # Once creased, a line is not reported again.
+    assert monitor.update(state) == []
+
+
+def test_a_smooth_bend_of_the_same_total_angle_is_not_a_crease(model):
+    state = SheetState.rest(model)
+    # 1.6 rad spread over the whole α edge: a radius of 11 cm, no line stands out.
+    state.particle_q[:] = cylinder(model, 0.18 / 1.6, "alpha", True)
+    assert CreaseMonitor(model).update(state) == []
+    assert np.abs(fold_angles(model, state.particle_q)).max() < 0.3
