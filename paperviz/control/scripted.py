@@ -164,7 +164,7 @@ def one_hand_control(model: SheetModel, script: OneHandScript) -> GripControl:
     nx = model.nx
     cols = [0, nx // 2, nx - 1]  # outer fingers at the corners, one in the middle
     ids = np.array([model.index(c, r) for c in cols for r in range(script.finger_rows)], dtype=np.int32)
-    middle = np.array([model.index(c, 0) // model.nx == 0 and c == nx // 2 for c in cols for r in range(script.finger_rows)])
+    middle = np.array([c == nx // 2 for c in cols for _ in range(script.finger_rows)])
     q0 = model.particle_q_rest
     pivot = np.array([0.0, q0[0, 1] - script.arm_radius_m, 0.0])
 
@@ -221,12 +221,7 @@ def run_two_hand(
     spec: PaperSpec | None = None,
 ) -> ScenarioResult:
     """Run one two-handed script from a flat start with random imperfections (see perturbed_rest)."""
-    script = _lookup(TWO_HAND_SCRIPTS, name)
-    model = build_model(spec or scenario_spec())
-    control = two_hand_control(model, script)
-    state = perturbed_rest(model, np.random.default_rng(seed), perturbation_m, bow_m)
-    run = simulate(model, state, control, script.poses[-1].time_s)
-    return ScenarioResult(name, run, script.settle_s, model)
+    return _run(_lookup(TWO_HAND_SCRIPTS, name), two_hand_control, seed, perturbation_m, bow_m, spec)
 
 
 def run_one_hand(
@@ -234,12 +229,15 @@ def run_one_hand(
     spec: PaperSpec | None = None,
 ) -> ScenarioResult:
     """Run one one-handed script from a flat start with random imperfections (see perturbed_rest)."""
-    script = _lookup(ONE_HAND_SCRIPTS, name)
+    return _run(_lookup(ONE_HAND_SCRIPTS, name), one_hand_control, seed, perturbation_m, bow_m, spec)
+
+
+def _run(script, make_control, seed: int, perturbation_m: float, bow_m: float, spec: PaperSpec | None) -> ScenarioResult:
     model = build_model(spec or scenario_spec())
-    control = one_hand_control(model, script)
+    control = make_control(model, script)
     state = perturbed_rest(model, np.random.default_rng(seed), perturbation_m, bow_m)
     run = simulate(model, state, control, script.poses[-1].time_s)
-    return ScenarioResult(name, run, script.settle_s, model)
+    return ScenarioResult(script.name, run, script.settle_s, model)
 
 
 def _lookup(table: dict, name: str):

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from paperviz.paper.hinge import hinge_angles, wrap_angle
+from paperviz.paper.kernels import fold_scan_kernel
 from paperviz.paper.model import HINGE_ALONG_X, SheetModel
 from paperviz.paper.state import SheetState
 
@@ -85,17 +86,25 @@ class CreaseMonitor:
         return bool(self.events)
 
     def update(self, state: SheetState) -> list[CreaseEvent]:
-        """Check the state (after a step); apply plasticity in place; return new events."""
+        """Check the state (after a step); apply plasticity in place; return new events.
+
+        Folds are measured from the current rest angles, so a crease's own plastic angle
+        is not taken for a new fold (the numba scan; fold_angles/fold_concentration are
+        the numpy reference).
+        """
         th = self.thresholds
-        folds = fold_angles(self.model, state.particle_q)
-        conc = fold_concentration(self.model, folds)
-        hinges = self.model.fold_hinges
-        fresh = ~state.hinge_creased[hinges[:, 0]]
-        hits = np.flatnonzero(fresh & (np.abs(folds) >= th.fold_angle_rad) & (conc >= th.concentration))
+        m = self.model
+        folds = np.empty(len(m.fold_hinges))
+        conc = np.empty(len(m.fold_hinges))
+        hits = fold_scan_kernel(
+            state.particle_q, m.hinge_ids, state.hinge_rest_angle, m.fold_hinges, m.fold_neighbours,
+            state.hinge_creased, th.fold_angle_rad, th.concentration, folds, conc,
+        )
+        hinges = m.fold_hinges
         new = []
         for f in hits:
             pair = hinges[f]
-            state.hinge_rest_angle[pair] = th.plastic_fraction * folds[f]
+            state.hinge_rest_angle[pair] += th.plastic_fraction * folds[f]
             state.hinge_stiffness[pair] *= th.softening
             state.hinge_creased[pair] = True
             x, y = self.model.fold_mid_rest[f]

@@ -182,3 +182,108 @@ def step_kernel(
         for i in range(n):
             for d in range(3):
                 qd[i, d] = (q[i, d] - prev[i, d]) / h
+
+
+@numba.njit(cache=True, boundscheck=False)
+def hinge_angle_kernel(q, ids, out):
+    """Signed dihedral angle (rad) of every hinge into out: (H,); see hinge.py."""
+    for k in range(ids.shape[0]):
+        i0, i1, i2, i3 = ids[k, 0], ids[k, 1], ids[k, 2], ids[k, 3]
+        ex = q[i1, 0] - q[i0, 0]
+        ey = q[i1, 1] - q[i0, 1]
+        ez = q[i1, 2] - q[i0, 2]
+        e_len = math.sqrt(ex * ex + ey * ey + ez * ez)
+        ax = q[i2, 0] - q[i0, 0]
+        ay = q[i2, 1] - q[i0, 1]
+        az = q[i2, 2] - q[i0, 2]
+        bx = q[i3, 0] - q[i0, 0]
+        by = q[i3, 1] - q[i0, 1]
+        bz = q[i3, 2] - q[i0, 2]
+        nax = ey * az - ez * ay
+        nay = ez * ax - ex * az
+        naz = ex * ay - ey * ax
+        nbx = by * ez - bz * ey
+        nby = bz * ex - bx * ez
+        nbz = bx * ey - by * ex
+        cx = nay * nbz - naz * nby
+        cy = naz * nbx - nax * nbz
+        cz = nax * nby - nay * nbx
+        sin_t = (cx * ex + cy * ey + cz * ez) / max(e_len, 1e-30)
+        cos_t = nax * nbx + nay * nby + naz * nbz
+        out[k] = -math.atan2(sin_t, cos_t)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def fold_scan_kernel(q, hinge_ids, hinge_rest, fold_hinges, fold_neighbours, creased, min_angle, min_ratio, folds, ratio):
+    """Fold angle and concentration of every grid edge; returns the ids past both thresholds.
+
+    folds, ratio: (F,) outputs. An edge counts if not creased, |fold| ≥ min_angle and
+    |fold| ≥ min_ratio × the larger |fold| of its parallel neighbours.
+    """
+    theta = np.empty(hinge_ids.shape[0])
+    hinge_angle_kernel(q, hinge_ids, theta)
+    for h in range(theta.shape[0]):
+        d = theta[h] - hinge_rest[h]
+        theta[h] = (d + math.pi) % (2.0 * math.pi) - math.pi
+    nf = fold_hinges.shape[0]
+    for f in range(nf):
+        folds[f] = 0.5 * (theta[fold_hinges[f, 0]] + theta[fold_hinges[f, 1]])
+    hits = []
+    for f in range(nf):
+        m = 0.0
+        for j in range(2):
+            g = fold_neighbours[f, j]
+            if g >= 0:
+                m = max(m, abs(folds[g]))
+        ratio[f] = abs(folds[f]) / m if m > 1e-9 else np.inf
+        if not creased[fold_hinges[f, 0]] and abs(folds[f]) >= min_angle and ratio[f] >= min_ratio:
+            hits.append(f)
+    return np.array(hits, dtype=np.int64)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def edge_curvature_kernel(q, nx, ny, ix0, iy0, dix, diy, count):
+    """Mean signed curvature (1/m) of the grid edge starting at (ix0, iy0), stepping (dix, diy).
+
+    Positive when the sheet's top side is convex along it (see shapes.py); the top normal at
+    a node is the cross product of its grid tangents (central differences, one-sided at the
+    border), as in shapes.top_normals.
+    """
+    num = 0.0
+    den = 0.0
+    for j in range(1, count - 1):
+        ix = ix0 + j * dix
+        iy = iy0 + j * diy
+        i = iy * nx + ix
+        ip = (iy - diy) * nx + (ix - dix)
+        inx = (iy + diy) * nx + (ix + dix)
+        # Grid tangents at node i for the normal.
+        xa = ix + 1 if ix + 1 < nx else ix
+        xb = ix - 1 if ix > 0 else ix
+        ya = iy + 1 if iy + 1 < ny else iy
+        yb = iy - 1 if iy > 0 else iy
+        tx0 = q[iy * nx + xa, 0] - q[iy * nx + xb, 0]
+        tx1 = q[iy * nx + xa, 1] - q[iy * nx + xb, 1]
+        tx2 = q[iy * nx + xa, 2] - q[iy * nx + xb, 2]
+        ty0 = q[ya * nx + ix, 0] - q[yb * nx + ix, 0]
+        ty1 = q[ya * nx + ix, 1] - q[yb * nx + ix, 1]
+        ty2 = q[ya * nx + ix, 2] - q[yb * nx + ix, 2]
+        n0 = tx1 * ty2 - tx2 * ty1
+        n1 = tx2 * ty0 - tx0 * ty2
+        n2 = tx0 * ty1 - tx1 * ty0
+        nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        if nn < 1e-12:
+            continue
+        a0 = q[i, 0] - q[ip, 0]
+        a1 = q[i, 1] - q[ip, 1]
+        a2 = q[i, 2] - q[ip, 2]
+        b0 = q[inx, 0] - q[i, 0]
+        b1 = q[inx, 1] - q[i, 1]
+        b2 = q[inx, 2] - q[i, 2]
+        la = max(math.sqrt(a0 * a0 + a1 * a1 + a2 * a2), 1e-12)
+        lb = max(math.sqrt(b0 * b0 + b1 * b1 + b2 * b2), 1e-12)
+        ell = 0.5 * (la + lb)
+        # −(t̂₂ − t̂₁)·n̂ / ℓ, weighted by ℓ
+        num += -((b0 / lb - a0 / la) * n0 + (b1 / lb - a1 / la) * n1 + (b2 / lb - a2 / la) * n2) / nn
+        den += ell
+    return num / den if den > 0.0 else 0.0

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from paperviz.paper.kernels import edge_curvature_kernel
 from paperviz.paper.model import SheetModel
 
 SHAPES = ("A", "B", "C", "D", "E")
@@ -87,7 +88,21 @@ def signed_edge_curvature(points: np.ndarray, normals: np.ndarray) -> float:
 
 
 def edge_curvatures(model: SheetModel, q: np.ndarray) -> EdgeCurvatures:
-    """Signed curvatures of the α and β edges of positions q: (N, 3)."""
+    """Signed curvatures of the α and β edges of positions q: (N, 3) (numba fast path)."""
+    nx, ny = model.nx, model.ny
+    alpha = (
+        edge_curvature_kernel(q, nx, ny, 0, 0, 1, 0, nx),
+        edge_curvature_kernel(q, nx, ny, 0, ny - 1, 1, 0, nx),
+    )
+    beta = (
+        edge_curvature_kernel(q, nx, ny, 0, 0, 0, 1, ny),
+        edge_curvature_kernel(q, nx, ny, nx - 1, 0, 0, 1, ny),
+    )
+    return EdgeCurvatures(alpha, beta, model.spec.size_x_m, model.spec.size_y_m)
+
+
+def edge_curvatures_reference(model: SheetModel, q: np.ndarray) -> EdgeCurvatures:
+    """The same with numpy, for tests to check the fast path against."""
     normals = top_normals(model, q)
     alpha = tuple(signed_edge_curvature(q[ids], normals[ids]) for ids in (model.edge_alpha(0), model.edge_alpha(1)))
     beta = tuple(signed_edge_curvature(q[ids], normals[ids]) for ids in (model.edge_beta(0), model.edge_beta(1)))

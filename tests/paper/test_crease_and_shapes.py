@@ -105,3 +105,26 @@ def test_a_smooth_bend_of_the_same_total_angle_is_not_a_crease(model):
     state.particle_q[:] = cylinder(model, 0.18 / 1.6, "alpha", True)
     assert CreaseMonitor(model).update(state) == []
     assert np.abs(fold_angles(model, state.particle_q)).max() < 0.3
+
+
+def test_the_numba_measurements_match_the_numpy_reference(model):
+    from paperviz.paper.kernels import fold_scan_kernel
+    from paperviz.paper.crease import fold_concentration
+    from paperviz.paper.shapes import edge_curvatures_reference
+
+    rng = np.random.default_rng(3)
+    q = cylinder(model, 0.15, "beta", True) + rng.normal(0, 2e-3, model.particle_q_rest.shape)
+    fast = edge_curvatures(model, q)
+    slow = edge_curvatures_reference(model, q)
+    assert np.allclose(fast.alpha_edges, slow.alpha_edges, atol=1e-9)
+    assert np.allclose(fast.beta_edges, slow.beta_edges, atol=1e-9)
+
+    h = len(model.hinge_ids)
+    folds, ratio = np.empty(len(model.fold_hinges)), np.empty(len(model.fold_hinges))
+    hits = fold_scan_kernel(q, model.hinge_ids, np.zeros(h), model.fold_hinges, model.fold_neighbours,
+                            np.zeros(h, dtype=bool), 0.05, 2.0, folds, ratio)
+    ref = fold_angles(model, q)
+    ref_ratio = fold_concentration(model, ref)
+    assert np.allclose(folds, ref, atol=1e-12)
+    assert np.allclose(ratio, ref_ratio)
+    assert list(hits) == list(np.flatnonzero((np.abs(ref) >= 0.05) & (ref_ratio >= 2.0)))
