@@ -24,3 +24,12 @@ class SimulationDiverged(PaperVizError):
         self.step = step
         self.reason = reason
         super().__init__(f"simulation diverged at step {step}: {reason}")
+
+
+class FrameError(PaperVizError, ValueError):
+    """A camera frame that the vision pipeline cannot use (wrong shape, dtype or size)."""
+
+    def __init__(self, what: str, expected: str) -> None:
+        self.what = what
+        self.expected = expected
+        super().__init__(f"bad frame: {what}; expected {expected}")
