@@ -98,9 +98,9 @@ ONE_HAND_SCRIPTS: dict[str, OneHandScript] = {
     s.name: s
     for s in [
         _one("swing-fast", "swing up, stop, swing down in 0.1 s: inertia bends the free end through C to E",
-             [(0.0, 0, 0), (0.5, 0, 0), (0.8, 0.4, 0), (0.9, 0.4, 0), (1.0, -0.2, 0), (1.5, -0.2, 0)]),
-        _one("swing-slow", "the same swing, down in 0.6 s: gravity wins and the sheet stays in D",
-             [(0.0, 0, 0), (0.5, 0, 0), (0.8, 0.4, 0), (0.9, 0.4, 0), (1.5, -0.2, 0), (2.0, -0.2, 0)]),
+             [(0.0, 0, 0), (0.5, 0, 0), (0.9, 0.4, 0), (1.2, 0.4, 0), (1.3, -0.2, 0), (1.8, -0.2, 0)]),
+        _one("swing-slow", "the same swing, down in 0.7 s: gravity wins and the sheet stays in D",
+             [(0.0, 0, 0), (0.5, 0, 0), (0.9, 0.4, 0), (1.2, 0.4, 0), (1.9, -0.2, 0), (2.4, -0.2, 0)]),
     ]
 }
 

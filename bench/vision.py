@@ -1,0 +1,117 @@
+"""Vision speed on one core: the per-frame pipeline, its full-frame baseline, and rendering.
+
+The scene: the seed paper's sheet in the one-handed swing, seen by the one-handed camera
+preset (4 markers on β, 800×600). Frames are rendered once up front; the pipeline
+(self-window tracking + spline + curvature + trigger) and the baseline (full-frame
+connected components + the same spline and trigger) then run over them.
+
+    .venv/bin/python bench/vision.py          # a table
+    .venv/bin/python bench/vision.py --json   # one JSON object, last line of stdout
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["NUMBA_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from paperviz.control import scripted  # noqa: E402
+from paperviz.paper.model import build_model  # noqa: E402
+from paperviz.paper.runner import iter_steps, perturbed_rest  # noqa: E402
+from paperviz.vision.camera import camera_preset  # noqa: E402
+from paperviz.vision.curvature import fit_spline  # noqa: E402
+from paperviz.vision.markers import MARKER_PRESETS  # noqa: E402
+from paperviz.vision.pipeline import VisionPipeline, calibrate  # noqa: E402
+from paperviz.vision.render import FrameRenderer  # noqa: E402
+from paperviz.vision.tracker import ConnectedComponentsTracker  # noqa: E402
+from paperviz.vision.trigger import StraightnessTrigger  # noqa: E402
+
+REPEATS = 3
+
+
+def scenario_states(preset: str = "one-handed", scenario: str = "swing-fast") -> tuple:
+    """Model, camera, layouts and sheet positions every 2 ms through the scenario."""
+    script = scripted.ONE_HAND_SCRIPTS[scenario]
+    model = build_model(scripted.scenario_spec())
+    control = scripted.one_hand_control(model, script)
+    state = perturbed_rest(model, np.random.default_rng(0), scripted.PERTURBATION_M, scripted.BOW_M)
+    qs = [st.particle_q.copy() for st in iter_steps(model, state, control, script.poses[-1].time_s) if st.step % 2 == 0]
+    return model, camera_preset(preset), MARKER_PRESETS[preset], qs
+
+
+def best_per_call(fn, items, repeats: int = REPEATS) -> float:
+    """Best-of-repeats mean seconds per call of fn over items."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for it in items:
+            fn(it)
+        best = min(best, (time.perf_counter() - t0) / len(items))
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    args = parser.parse_args()
+
+    model, camera, layouts, qs = scenario_states()
+    renderer = FrameRenderer(model, camera, layouts)
+    renderer.render(qs[0])  # compile
+    render_s = best_per_call(lambda q: renderer.render(q), qs)
+    frames = [renderer.render(q).copy() for q in qs]
+    times = [0.002 * i for i in range(len(frames))]
+
+    calibration = calibrate(model, camera, layouts)
+
+    def run_pipeline() -> float:
+        pipe = VisionPipeline(calibration)
+        t0 = time.perf_counter()
+        for f, t in zip(frames, times):
+            pipe.process(f, t)
+        return (time.perf_counter() - t0) / len(frames)
+
+    def run_baseline() -> float:
+        edge = calibration.edges[0]
+        tracker, trigger = ConnectedComponentsTracker(edge.initial_uv), StraightnessTrigger()
+        t0 = time.perf_counter()
+        for f, t in zip(frames, times):
+            tr = tracker.update(f)
+            bend = edge.sign * fit_spline(tr.uv).bend if tr.all_found else None
+            trigger.update(t, bend)
+        return (time.perf_counter() - t0) / len(frames)
+
+    run_pipeline()
+    pipeline_s = min(run_pipeline() for _ in range(REPEATS))
+    baseline_s = min(run_baseline() for _ in range(REPEATS))
+
+    out = {
+        "pipeline_us": round(pipeline_s * 1e6, 2),
+        "pipeline_hz": round(1.0 / pipeline_s, 1),
+        "baseline_us": round(baseline_s * 1e6, 2),
+        "baseline_hz": round(1.0 / baseline_s, 1),
+        "render_us": round(render_s * 1e6, 2),
+        "render_hz": round(1.0 / render_s, 1),
+        "frames": len(frames),
+        "markers": sum(layout.count for layout in layouts),
+        "frame_size": list(camera.frame_shape[::-1]),
+        "targets": {"pipeline_hz": 10_000, "render_hz": 1_000},
+        "baseline": "full-frame threshold + connected components every frame, same spline and trigger",
+    }
+    if args.json:
+        print(json.dumps(out))
+        return
+    print(f"vision on {out['frames']} frames of {out['frame_size'][0]}x{out['frame_size'][1]}, {out['markers']} markers, one core")
+    print(f"  pipeline (self-window + spline + trigger): {out['pipeline_us']:8.1f} µs  {out['pipeline_hz']:9.0f} Hz  (target ≥ 10 kHz)")
+    print(f"  baseline (full-frame connected comps.)   : {out['baseline_us']:8.1f} µs  {out['baseline_hz']:9.0f} Hz")
+    print(f"  render one frame                         : {out['render_us']:8.1f} µs  {out['render_hz']:9.0f} Hz  (target ≥ 1 kHz)")
+
+
+if __name__ == "__main__":
+    main()
