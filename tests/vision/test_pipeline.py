@@ -135,3 +135,57 @@ def test_a_blank_frame_says_no_markers_and_a_bad_frame_is_refused():
                 np.zeros((0,), np.uint8)):
         with pytest.raises(FrameError):
             pipe.process(bad, 0.0)
+
+
+def _cylinder_alpha(model, radius_m, up=True):
+    q = model.particle_q_rest.copy()
+    s = q[:, 0].copy()
+    sign = 1.0 if up else -1.0
+    q[:, 0] = radius_m * np.sin(s / radius_m)
+    q[:, 2] = sign * (radius_m * np.cos(s / radius_m) - radius_m)
+    return q
+
+
+def _projected_circle_curvature(camera, model, layout, radius_m, up):
+    """Curvature (1/px) of the projected 3D edge arc at the interior dots, by finite differences."""
+    x_rest = layout.rest_positions(model)[:, 0]
+    y = layout.rest_positions(model)[0, 1]
+    sign = 1.0 if up else -1.0
+    out = []
+    for s0 in x_rest[1:3]:
+        s = s0 + np.array([-1e-3, 0.0, 1e-3])
+        pts = np.stack([radius_m * np.sin(s / radius_m), np.full(3, y),
+                        sign * (radius_m * np.cos(s / radius_m) - radius_m)], axis=1)
+        uv, _ = camera.project(pts)
+        d1 = (uv[2] - uv[0]) / 2
+        d2 = uv[2] - 2 * uv[1] + uv[0]
+        out.append(abs(d1[0] * d2[1] - d1[1] * d2[0]) / np.linalg.norm(d1) ** 3)
+    return float(np.mean(out))
+
+
+@pytest.mark.parametrize("radius_m", [0.15, 0.3])
+@pytest.mark.parametrize("up", [True, False])
+def test_a_printed_edge_bent_on_a_circle_reads_its_sign_and_projected_curvature(radius_m, up):
+    from paperviz.control import scripted
+    from paperviz.paper.model import build_model
+    from paperviz.vision.camera import camera_preset
+    from paperviz.vision.markers import MARKER_PRESETS
+    from paperviz.vision.pipeline import VisionPipeline, calibrate
+    from paperviz.vision.render import FrameRenderer
+
+    model = build_model(scripted.scenario_spec())
+    camera, layouts = camera_preset("two-handed"), MARKER_PRESETS["two-handed"]
+    renderer = FrameRenderer(model, camera, layouts)
+    calibration = calibrate(model, camera, layouts)
+    flat = VisionPipeline(calibration).process(renderer.render(model.particle_q_rest), 0.0).edge("alpha")
+    assert abs(flat.bend_3d) < TriggerSettings().straight_bend  # a straight printed edge reads straight
+
+    pipe = VisionPipeline(calibration)
+    for k in range(1, 21):  # bend it gradually, as a camera at 500 fps would see it
+        bent = pipe.process(renderer.render(_cylinder_alpha(model, radius_m * 20 / k, up)), 0.002 * k)
+    edge = bent.edge("alpha")
+    assert np.sign(edge.bend) == (1 if up else -1)
+    assert bent.shape == ("A" if up else "B")
+    seen = float(np.mean(np.abs(edge.fit.curvature_px)))
+    expected = _projected_circle_curvature(camera, model, layouts[0], radius_m, up)
+    assert seen == pytest.approx(expected, rel=0.05)
