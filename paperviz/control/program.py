@@ -1,0 +1,172 @@
+"""Phase programs as data: each phase has targets and an exit condition.
+
+A program is what the seed paper's experiment section lists as its procedure, e.g. for two
+hands: initial grasp, align convex up, push until t1 (long edge straight), hold, align
+convex down, pull until t2 (short edge straight), hold, push. Targets are named actuator
+set-points (a rig turns them into joint targets); how a phase ends is an `Exit`:
+
+- `Exit.after(s)`: a duration;
+- `Exit.at(s)`: a fixed time since the trial started;
+- `Exit.on_straight(edge, timeout_s)`: the moment the trigger says `edge` went straight.
+  In open-loop mode the same phase ends at the fixed time tuned for the nominal trial
+  (`fallback_s`); past `timeout_s` the program gives up on the trigger and moves on, and
+  says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, Mapping
+
+from paperviz.errors import InvalidParameter
+
+ExitKind = Literal["duration", "time", "straight"]
+EDGES = ("alpha", "beta")
+
+
+@dataclass(frozen=True)
+class Exit:
+    kind: ExitKind
+    seconds: float = 0.0  # duration (s) or absolute time (s) or trigger timeout (s)
+    edge: str = ""
+    fallback_s: float | None = None  # open-loop: phase length to use instead of the trigger
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("duration", "time", "straight"):
+            raise InvalidParameter("exit.kind", self.kind, "'duration', 'time' or 'straight'")
+        if not self.seconds >= 0.0:
+            raise InvalidParameter("exit.seconds", self.seconds, "a time ≥ 0 s")
+        if self.kind == "straight" and self.edge not in EDGES:
+            raise InvalidParameter("exit.edge", self.edge, "'alpha' or 'beta'")
+
+    @classmethod
+    def after(cls, seconds: float) -> "Exit":
+        return cls("duration", seconds)
+
+    @classmethod
+    def at(cls, time_s: float) -> "Exit":
+        return cls("time", time_s)
+
+    @classmethod
+    def on_straight(cls, edge: str, timeout_s: float, fallback_s: float | None = None) -> "Exit":
+        return cls("straight", timeout_s, edge, fallback_s)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """name; targets: actuator name → set-point (SI); ramp_s: time to move to the targets
+    (linear); exit: how the phase ends."""
+
+    name: str
+    targets: Mapping[str, float]
+    exit: Exit
+    ramp_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Program:
+    """name; phases in order; initial: every actuator's set-point before the first phase."""
+
+    name: str
+    phases: tuple[Phase, ...]
+    initial: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.phases:
+            raise InvalidParameter("phases", self.phases, "at least one phase")
+        names = [p.name for p in self.phases]
+        if len(set(names)) != len(names):
+            raise InvalidParameter("phases", names, "distinct phase names")
+
+    def phase(self, name: str) -> Phase:
+        for p in self.phases:
+            if p.name == name:
+                return p
+        raise InvalidParameter("phase", name, "one of " + ", ".join(p.name for p in self.phases))
+
+
+@dataclass(frozen=True)
+class Switch:
+    """The program left `phase` at time_s for `reason` ("duration", "time", "trigger",
+    "open-loop", "timeout")."""
+
+    phase: str
+    time_s: float
+    reason: str
+
+
+TriggerMode = Literal["vision", "open-loop", "oracle"]
+
+
+@dataclass
+class ProgramRunner:
+    """Steps through a program; tells the current targets and records every switch.
+
+    mode: "vision" and "oracle" end straight-exits on trigger events (from the camera, or
+    from the simulator's ground truth); "open-loop" uses each exit's fallback_s instead.
+    """
+
+    program: Program
+    mode: TriggerMode = "vision"
+    switches: list[Switch] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("vision", "open-loop", "oracle"):
+            raise InvalidParameter("trigger", self.mode, "'vision', 'open-loop' or 'oracle'")
+        self._index = 0
+        self._start_s = 0.0
+        self._from: dict[str, float] = dict(self.program.initial)
+        self._current: dict[str, float] = dict(self.program.initial)
+
+    @property
+    def done(self) -> bool:
+        return self._index >= len(self.program.phases)
+
+    @property
+    def phase(self) -> Phase | None:
+        return None if self.done else self.program.phases[self._index]
+
+    def targets(self, t: float) -> dict[str, float]:
+        """Actuator set-points at time t (s): ramped linearly from the previous phase's."""
+        phase = self.phase
+        if phase is None:
+            return dict(self._current)
+        out = dict(self._current)
+        u = 1.0 if phase.ramp_s <= 0 else min(1.0, max(0.0, (t - self._start_s) / phase.ramp_s))
+        for k, v in phase.targets.items():
+            a = self._from.get(k, v)
+            out[k] = a + u * (v - a)
+        return out
+
+    def update(self, t: float, straight_edges: frozenset[str] | set[str] = frozenset()) -> Switch | None:
+        """Advance to time t (s) given the edges reported straight this step; return a switch."""
+        phase = self.phase
+        if phase is None:
+            return None
+        ex = phase.exit
+        elapsed = t - self._start_s
+        reason = None
+        if ex.kind == "duration" and elapsed >= ex.seconds:
+            reason = "duration"
+        elif ex.kind == "time" and t >= ex.seconds:
+            reason = "time"
+        elif ex.kind == "straight":
+            if self.mode == "open-loop":
+                if elapsed >= (ex.fallback_s if ex.fallback_s is not None else ex.seconds):
+                    reason = "open-loop"
+            elif ex.edge in straight_edges:
+                reason = "trigger"
+            elif elapsed >= ex.seconds:
+                reason = "timeout"
+        if reason is None:
+            return None
+        self._current = self.targets(t)
+        self._from = dict(self._current)
+        switch = Switch(phase.name, t, reason)
+        self.switches.append(switch)
+        self._index += 1
+        self._start_s = t
+        return switch
+
+    def switch_time(self, phase: str) -> float | None:
+        return next((s.time_s for s in self.switches if s.phase == phase), None)
