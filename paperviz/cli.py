@@ -14,7 +14,7 @@ console = Console()
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: validate, demo."""
+    """Subcommands: validate, demo, run."""
 
 
 @app.command()
@@ -74,6 +74,37 @@ def demo(
                       f"({len(result.run.creases)} creased grid edges)")
     else:
         console.print("[green]no crease[/green]")
+
+
+@app.command()
+def run(
+    scenario: str = typer.Option("two-handed", help="two-handed or one-handed"),
+    trigger: str = typer.Option("vision", help="vision, open-loop or oracle"),
+    paper: str = typer.Option("A4", help="paper-sim, A4, A5, B5 or Letter"),
+    seed: int = typer.Option(0, help="Seed of the trial's randomness."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as one JSON object."),
+) -> None:
+    """Run one trial: the sheet, the hand, the camera and the controller, closed loop."""
+    from paperviz.errors import PaperVizError
+    from paperviz.trial import TrialConfig, run_trial
+
+    try:
+        config = TrialConfig(scenario=scenario, trigger=trigger, paper=paper, seed=seed)  # type: ignore[arg-type]
+        with console.status(f"running a {scenario} trial ({trigger})…", spinner="dots") if not as_json else _nothing():
+            result = run_trial(config)
+    except PaperVizError as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(2) from None
+    if as_json:
+        typer.echo(json.dumps(result.to_dict()))
+        return
+    verdict = "[green]success[/green]" if result.success else f"[red]failure: {result.failure}[/red]"
+    console.print(f"[bold]{scenario}[/bold] on {paper}, trigger {trigger}, seed {seed}: {verdict}")
+    console.print("shape sequence: " + " → ".join(result.shape_sequence))
+    for s in result.switches:
+        console.print(f"  {s.time_s:6.3f} s  end of {s.phase:<11} ({s.reason})")
+    console.print(f"crease: {'yes' if result.crease else 'no'}   slip: {'yes' if result.slip else 'no'}   "
+                  f"{result.sim_s:.2f} s simulated in {result.wall_s:.2f} s ({result.rtf:.2f}× real time)")
 
 
 class _nothing:

@@ -134,48 +134,83 @@ def _rot_x(a: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def two_hand_control(model: SheetModel, script: TwoHandScript) -> GripControl:
-    """Grip control for a two-handed script: pads on the middle rows of both β edges."""
-    ny, nx = model.ny, model.nx
-    if not 1 <= script.grip_columns < nx // 2 or not 1 <= script.grip_rows <= ny:
-        raise InvalidParameter("grip", (script.grip_columns, script.grip_rows), f"columns < {nx // 2}, rows ≤ {ny}")
-    r0 = (ny - script.grip_rows) // 2
-    rows = range(r0, r0 + script.grip_rows)
-    left = np.array([model.index(c, r) for r in rows for c in range(script.grip_columns)], dtype=np.int32)
-    right = np.array([model.index(nx - 1 - c, r) for r in rows for c in range(script.grip_columns)], dtype=np.int32)
-    q0 = model.particle_q_rest
-    piv_l = q0[model.index(0, ny // 2)] * [1, 0, 1]
-    piv_r = q0[model.index(nx - 1, ny // 2)] * [1, 0, 1]
+@dataclass(frozen=True, eq=False)
+class TwoHandPads:
+    """Two pads on the middle rows of both β edges; ids: (P,) int32 held particles."""
 
-    def targets(t: float) -> np.ndarray:
-        inward, lift, tilt = _interp(script.poses, t, ("inward_m", "lift_m", "tilt_rad"))
+    model: SheetModel
+    ids: np.ndarray
+    n_left: int
+    pivots: tuple[np.ndarray, np.ndarray]
+
+    @classmethod
+    def on(cls, model: SheetModel, columns: int = 2, rows: int = 3) -> "TwoHandPads":
+        ny, nx = model.ny, model.nx
+        if not 1 <= columns < nx // 2 or not 1 <= rows <= ny:
+            raise InvalidParameter("grip", (columns, rows), f"columns < {nx // 2}, rows ≤ {ny}")
+        r0 = (ny - rows) // 2
+        rr = range(r0, r0 + rows)
+        left = [model.index(c, r) for r in rr for c in range(columns)]
+        right = [model.index(nx - 1 - c, r) for r in rr for c in range(columns)]
+        q0 = model.particle_q_rest
+        pivots = (q0[model.index(0, ny // 2)] * [1, 0, 1], q0[model.index(nx - 1, ny // 2)] * [1, 0, 1])
+        return cls(model, np.array(left + right, dtype=np.int32), len(left), pivots)
+
+    def targets(self, inward_m: float, lift_m: float, tilt_rad: float) -> np.ndarray:
+        """(P, 3) positions of the held particles for a pose (left hand; the right mirrors it)."""
+        q0 = self.model.particle_q_rest[self.ids]
+        piv_l, piv_r = self.pivots
         # Left pad: rotating by −tilt about y raises the inner column for a positive tilt.
-        lp = (q0[left] - piv_l) @ _rot_y(-tilt).T + piv_l + [inward, 0.0, lift]
-        rp = (q0[right] - piv_r) @ _rot_y(tilt).T + piv_r + [-inward, 0.0, lift]
+        lp = (q0[: self.n_left] - piv_l) @ _rot_y(-tilt_rad).T + piv_l + [inward_m, 0.0, lift_m]
+        rp = (q0[self.n_left:] - piv_r) @ _rot_y(tilt_rad).T + piv_r + [-inward_m, 0.0, lift_m]
         return np.concatenate([lp, rp])
 
-    end = script.poses[-1].time_s
-    times = np.arange(0.0, end + KEYFRAME_STEP_S, KEYFRAME_STEP_S)
-    return GripControl(np.concatenate([left, right]), Keyframes.sample(times, targets))
+
+@dataclass(frozen=True, eq=False)
+class OneHandFingers:
+    """Three fingers (corners and middle) on the α edge at y min, `rows` deep; an arm pivots
+    about an axis parallel to x, `arm_radius_m` behind the grip."""
+
+    model: SheetModel
+    ids: np.ndarray
+    middle: np.ndarray
+    pivot: np.ndarray
+
+    @classmethod
+    def on(cls, model: SheetModel, rows: int = 2, arm_radius_m: float = 0.25) -> "OneHandFingers":
+        nx = model.nx
+        cols = [0, nx // 2, nx - 1]  # outer fingers at the corners, one in the middle
+        ids = np.array([model.index(c, r) for c in cols for r in range(rows)], dtype=np.int32)
+        middle = np.array([c == nx // 2 for c in cols for _ in range(rows)])
+        pivot = np.array([0.0, model.particle_q_rest[0, 1] - arm_radius_m, 0.0])
+        return cls(model, ids, middle, pivot)
+
+    def targets(self, pitch_rad: float, push_m: float) -> np.ndarray:
+        """(P, 3) positions of the held particles for an arm pitch and a middle-finger push."""
+        p = self.model.particle_q_rest[self.ids] + np.where(self.middle[:, None], [0.0, 0.0, push_m], 0.0)
+        return (p - self.pivot) @ _rot_x(pitch_rad).T + self.pivot
+
+
+def two_hand_control(model: SheetModel, script: TwoHandScript) -> GripControl:
+    """Grip control for a two-handed script: pads on the middle rows of both β edges."""
+    pads = TwoHandPads.on(model, script.grip_columns, script.grip_rows)
+
+    def targets(t: float) -> np.ndarray:
+        return pads.targets(*_interp(script.poses, t, ("inward_m", "lift_m", "tilt_rad")))
+
+    times = np.arange(0.0, script.poses[-1].time_s + KEYFRAME_STEP_S, KEYFRAME_STEP_S)
+    return GripControl(pads.ids, Keyframes.sample(times, targets))
 
 
 def one_hand_control(model: SheetModel, script: OneHandScript) -> GripControl:
     """Grip control for a one-handed script: three fingers on the α edge at y min."""
-    nx = model.nx
-    cols = [0, nx // 2, nx - 1]  # outer fingers at the corners, one in the middle
-    ids = np.array([model.index(c, r) for c in cols for r in range(script.finger_rows)], dtype=np.int32)
-    middle = np.array([c == nx // 2 for c in cols for _ in range(script.finger_rows)])
-    q0 = model.particle_q_rest
-    pivot = np.array([0.0, q0[0, 1] - script.arm_radius_m, 0.0])
+    fingers = OneHandFingers.on(model, script.finger_rows, script.arm_radius_m)
 
     def targets(t: float) -> np.ndarray:
-        pitch, push = _interp(script.poses, t, ("pitch_rad", "push_m"))
-        p = q0[ids] + np.where(middle[:, None], [0.0, 0.0, push], 0.0)
-        return (p - pivot) @ _rot_x(pitch).T + pivot
+        return fingers.targets(*_interp(script.poses, t, ("pitch_rad", "push_m")))
 
-    end = script.poses[-1].time_s
-    times = np.arange(0.0, end + KEYFRAME_STEP_S, KEYFRAME_STEP_S)
-    return GripControl(ids, Keyframes.sample(times, targets))
+    times = np.arange(0.0, script.poses[-1].time_s + KEYFRAME_STEP_S, KEYFRAME_STEP_S)
+    return GripControl(fingers.ids, Keyframes.sample(times, targets))
 
 
 @dataclass

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from paperviz.control import scripted
+from paperviz.control.oracle import marker_spline_bend
 from paperviz.paper.model import build_model
 from paperviz.paper.runner import iter_steps, perturbed_rest, simulate
 from paperviz.paper.state import SheetState
@@ -53,31 +54,6 @@ def span_bend(model, q, layout) -> float:
     pts = q[inside]
     length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
     return signed_edge_curvature(pts, normals[inside]) * length
-
-
-def marker_spline_bend(model, q, layout) -> float:
-    """True 3D bend of the tracked edge as its markers define it: the vision's own estimator,
-    in 3D and without a camera.
-
-    A natural cubic spline (chord-length parameter) through the 4 printed dots in 3D; its
-    curvature vectors at the interior dots, projected on the top-side normal there (convex
-    toward the top positive), times the span's length.
-    """
-    from scipy.interpolate import CubicSpline
-
-    from paperviz.vision.markers import marker_normals, marker_points
-
-    p = marker_points(model, q, layout)
-    n = marker_normals(model, q, layout)
-    t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-    cs = CubicSpline(t, p, bc_type="natural")
-    k = []
-    for j in (1, 2):
-        d1, d2 = cs(t[j], 1), cs(t[j], 2)
-        speed2 = float(d1 @ d1)
-        kvec = (d2 - d1 * (d1 @ d2) / speed2) / speed2  # curvature vector, toward the centre
-        k.append(-float(kvec @ n[j]))
-    return float(np.mean(k) * t[-1] * 5.0 / 6.0)
 
 
 def watch(scenario: str, seed: int = 0, options: RenderOptions | None = None, keep_frames: bool = False,

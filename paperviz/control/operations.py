@@ -1,0 +1,72 @@
+"""The seed paper's two operations as phase programs over pad poses.
+
+Two-handed (D→B→C→A): the hands hold the middle of the β edges; `inward_m` (how far each
+hand has moved toward the centre), `tilt_rad` (wrist tilt, positive lifts the sheet where it
+leaves the pad) and `lift_m`. Moves scale with the sheet's width (the figures below are for
+the 18 cm sheet of the seed paper's simulation and were found with the scripted `staged`
+scenario).
+
+One-handed (D→C→E→A): three fingers on an α edge, the arm pitching about an axis 0.25 m
+behind the grip (`pitch_rad`, positive up) and the middle finger pushing (`push_m`).
+
+Each program's straight-edge exits carry the fixed time open-loop mode uses instead
+(`fallback_s`), tuned once on the nominal trial.
+"""
+
+from __future__ import annotations
+
+from paperviz.control.program import Exit, Phase, Program
+from paperviz.errors import InvalidParameter
+from paperviz.paper.spec import PaperSpec
+
+REFERENCE_WIDTH_M = 0.18  # the sheet the moves were tuned on
+PUSH_PER_WIDTH = 0.135  # middle-finger push per metre of gripped edge (4 cm on A4's long edge)
+
+
+def two_handed(spec: PaperSpec) -> Program:
+    """Initial grasp, align convex down and push (B), pull until α is straight (t2, C),
+    align convex up and push (A), hold."""
+    k = spec.size_x_m / REFERENCE_WIDTH_M
+    return Program(
+        "two-handed",
+        (
+            Phase("grasp", {}, Exit.after(0.5)),
+            Phase("align-down", {"tilt_rad": -0.4, "inward_m": 0.02 * k}, Exit.after(0.5), ramp_s=0.5),
+            Phase("push", {"inward_m": 0.03 * k}, Exit.after(0.3), ramp_s=0.3),
+            # Pull slowly enough that the switch has a window: on A4, switching from 6 ms before
+            # to the instant α goes straight gives A; 4 ms late already fails.
+            Phase("pull", {"inward_m": 0.0, "tilt_rad": -0.2}, Exit.on_straight("alpha", timeout_s=0.6, fallback_s=0.255),
+                  ramp_s=0.25),
+            Phase("align-up", {"tilt_rad": 0.4, "inward_m": 0.01 * k}, Exit.after(0.05), ramp_s=0.05),
+            Phase("push-up", {"inward_m": 0.03 * k}, Exit.after(0.3), ramp_s=0.3),
+            Phase("hold", {}, Exit.after(0.6)),
+        ),
+        initial={"inward_m": 0.0, "tilt_rad": 0.0, "lift_m": 0.0},
+    )
+
+
+def one_handed(spec: PaperSpec) -> Program:
+    """Initial grasp, swing up, stop, swing down fast until β is straight (t), middle-finger
+    push, return."""
+    return Program(
+        "one-handed",
+        (
+            Phase("grasp", {}, Exit.after(0.5)),
+            Phase("swing-up", {"pitch_rad": 0.4}, Exit.after(0.4), ramp_s=0.4),
+            Phase("stop", {}, Exit.after(0.3)),
+            Phase("swing-down", {"pitch_rad": -0.2}, Exit.on_straight("beta", timeout_s=0.3, fallback_s=0.226), ramp_s=0.1),
+            Phase("push", {"push_m": PUSH_PER_WIDTH * spec.size_x_m}, Exit.after(0.1), ramp_s=0.1),
+            Phase("return", {"pitch_rad": 0.0}, Exit.after(0.5), ramp_s=0.5),
+            Phase("hold", {}, Exit.after(0.6)),
+        ),
+        initial={"pitch_rad": 0.0, "push_m": 0.0},
+    )
+
+
+OPERATIONS = {"two-handed": two_handed, "one-handed": one_handed}
+
+
+def operation(name: str, spec: PaperSpec) -> Program:
+    if name not in OPERATIONS:
+        raise InvalidParameter("scenario", name, "one of " + ", ".join(OPERATIONS))
+    return OPERATIONS[name](spec)

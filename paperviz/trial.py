@@ -1,0 +1,282 @@
+"""One trial: physics + hand + camera + vision + controller → events and a result.
+
+Physics steps at 1 kHz; a camera frame is rendered every 1/fps of sim time and the vision
+pipeline runs on each; the phase program switches on the trigger of the chosen mode:
+`vision` (the camera's straightness trigger, on rendered frames), `open-loop` (the fixed
+times tuned on the nominal trial) or `oracle` (the same trigger fed with the simulator's
+ground-truth curvature of the tracked edge, for diagnosis). `Trial.frames()` yields the
+state as it goes (the web demo streams it); `Trial.run()` returns the result.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Iterator, Literal
+
+import numpy as np
+
+from paperviz.control.operations import operation
+from paperviz.control.oracle import marker_spline_bend
+from paperviz.control.program import ProgramRunner, Switch, TriggerMode
+from paperviz.control.scripted import OneHandFingers, TwoHandPads
+from paperviz.errors import InvalidParameter, SimulationDiverged
+from paperviz.paper.control import GripControl, Keyframes
+from paperviz.paper.crease import CreaseEvent, CreaseMonitor
+from paperviz.paper.model import SheetModel, build_model
+from paperviz.paper.runner import MIN_DWELL_S
+from paperviz.paper.shapes import classify_bends, edge_curvatures
+from paperviz.paper.solver import step
+from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
+from paperviz.paper.state import SheetState
+from paperviz.vision.camera import Camera, CameraPose, camera_preset
+from paperviz.vision.markers import MARKER_PRESETS
+from paperviz.vision.pipeline import VisionPipeline, VisionResult, calibrate
+from paperviz.vision.render import FrameRenderer, RenderOptions
+from paperviz.vision.trigger import StraightnessTrigger
+
+Scenario = Literal["two-handed", "one-handed"]
+SUCCESS_HOLD_S = 0.5  # shape A must last this long at the end
+REFERENCE_SHEET_M = 0.18  # the camera presets frame the seed paper's 18 cm sheet
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """scenario, trigger mode, paper preset and seed; fps of the camera; camera noise (σ grey
+    levels); stiffness_factor scales the bending rigidity; grip_offset_m shifts the grip along
+    the gripped edge; orientation "short"/"long": which edge lies along x (α)."""
+
+    scenario: Scenario = "two-handed"
+    trigger: TriggerMode = "vision"
+    paper: str = "A4"
+    seed: int = 0
+    fps: float = 500.0
+    noise_sigma: float = 0.0
+    stiffness_factor: float = 1.0
+    orientation: Literal["short", "long"] | None = None  # None: short for two hands, long for one
+
+    def __post_init__(self) -> None:
+        if self.scenario not in ("two-handed", "one-handed"):
+            raise InvalidParameter("scenario", self.scenario, "'two-handed' or 'one-handed'")
+        if self.trigger not in ("vision", "open-loop", "oracle"):
+            raise InvalidParameter("trigger", self.trigger, "'vision', 'open-loop' or 'oracle'")
+        if self.paper not in PRESETS:
+            raise InvalidParameter("paper", self.paper, "one of " + ", ".join(PRESETS))
+        if not 50.0 <= self.fps <= 1000.0:
+            raise InvalidParameter("fps", self.fps, "a frame rate from 50 to 1000 frames/s")
+        if self.orientation not in (None, "short", "long"):
+            raise InvalidParameter("orientation", self.orientation, "'short' or 'long'")
+
+    @property
+    def grip_orientation(self) -> str:
+        """Which edge lies along x (α): the two hands hold A4's long sides, bending its short
+        edge (the seed paper's experiment); one hand holds the long edge."""
+        if self.orientation is not None:
+            return self.orientation
+        return "short" if self.scenario == "two-handed" else "long"
+
+    def spec(self) -> PaperSpec:
+        spec = paper_preset(self.paper)
+        if spec.bending_model != "physical":
+            spec = spec.with_(bending_model="physical", iterations=1, substeps=0)
+        if self.grip_orientation == "long":
+            spec = spec.rotated()
+        return spec.with_(bending_rigidity_nm=spec.bending_rigidity_nm * self.stiffness_factor)
+
+
+@dataclass(frozen=True)
+class TrialFrame:
+    """What a trial shows at one camera frame: time, phase, sheet positions, what the camera
+    saw (None in open-loop mode without rendering) and the ground-truth shape."""
+
+    time_s: float
+    phase: str
+    particle_q: np.ndarray
+    vision: VisionResult | None
+    shape: str
+    frame: np.ndarray | None
+
+
+@dataclass
+class TrialResult:
+    config: TrialConfig
+    success: bool
+    failure: str | None
+    shape_sequence: list[str]
+    shape_changes: list[tuple[str, float]]
+    trigger_times: dict[str, float]
+    switches: list[Switch]
+    creases: list[CreaseEvent]
+    slip: bool
+    sim_s: float
+    wall_s: float
+    frames: int
+
+    @property
+    def crease(self) -> bool:
+        return bool(self.creases)
+
+    @property
+    def rtf(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+    def to_dict(self) -> dict:
+        return {
+            "success": self.success,
+            "failure": self.failure,
+            "shape_sequence": self.shape_sequence,
+            "shape_changes": [{"shape": s, "time_s": round(t, 4)} for s, t in self.shape_changes],
+            "trigger_times": {k: round(v, 4) for k, v in self.trigger_times.items()},
+            "crease": self.crease,
+            "slip": self.slip,
+            "switches": [{"phase": s.phase, "time_s": round(s.time_s, 4), "reason": s.reason} for s in self.switches],
+            "creases": [c.to_dict() for c in self.creases],
+            "config": asdict(self.config),
+            "timings": {"sim_s": round(self.sim_s, 4), "wall_s": round(self.wall_s, 3), "rtf": round(self.rtf, 3),
+                        "frames": self.frames},
+        }
+
+
+def scaled_camera(preset: str, spec: PaperSpec) -> Camera:
+    """The preset camera moved out in proportion to the sheet, so it frames it the same way."""
+    cam = camera_preset(preset)
+    k = max(spec.size_x_m, spec.size_y_m) / REFERENCE_SHEET_M
+    eye = cam.eye * k
+    target = eye + cam.pose.optical_axis
+    return replace(cam, pose=CameraPose.look_at(eye, target))
+
+
+class Trial:
+    """One trial, stepped by frames() (a generator) or all at once by run()."""
+
+    def __init__(self, config: TrialConfig) -> None:
+        self.config = config
+        self.spec = config.spec()
+        self.model: SheetModel = build_model(self.spec)
+        self.program = operation(config.scenario, self.spec)
+        self.runner = ProgramRunner(self.program, config.trigger)
+        two = config.scenario == "two-handed"
+        # The hands hold the middle half of each β edge: narrower pads let A4's long flaps fold.
+        self.grip = TwoHandPads.on(self.model, 2, max(3, self.model.ny // 2)) if two else OneHandFingers.on(self.model)
+        preset = "two-handed" if two else "one-handed"
+        self.camera = scaled_camera(preset, self.spec)
+        self.layouts = MARKER_PRESETS[preset]
+        rng = np.random.default_rng(config.seed)
+        self.state = SheetState.rest(self.model)
+        self.state.particle_q[:, 2] += rng.normal(0.0, 0.0005, self.model.particle_count)
+        self.renderer = FrameRenderer(
+            self.model, self.camera, self.layouts, RenderOptions(noise_sigma=config.noise_sigma), seed=config.seed
+        )
+        reference = None if two else self._hanging_reference()
+        self.pipeline = VisionPipeline(calibrate(self.model, self.camera, self.layouts, reference))
+        self.oracle = {layout.edge: StraightnessTrigger() for layout in self.layouts}
+        self.creases = CreaseMonitor(self.model)
+        self.trigger_times: dict[str, float] = {}
+        self._shapes: list[tuple[float, str]] = []
+        self.frames_seen = 0
+
+    def _targets(self, t: float) -> np.ndarray:
+        a = self.runner.targets(t)
+        if isinstance(self.grip, TwoHandPads):
+            return self.grip.targets(a.get("inward_m", 0.0), a.get("lift_m", 0.0), a.get("tilt_rad", 0.0))
+        return self.grip.targets(a.get("pitch_rad", 0.0), a.get("push_m", 0.0))
+
+    def _hanging_reference(self) -> np.ndarray:
+        """The sheet settled in the one-handed grip: the pose the camera is calibrated on."""
+        state = SheetState.rest(self.model)
+        held = self.grip.targets(0.0, 0.0)
+        control = GripControl(self.grip.ids, Keyframes(np.zeros(1), held[None]))
+        for _ in range(int(0.5 / self.spec.dt_s)):
+            step(self.model, state, state, control)
+        return state.particle_q.copy()
+
+    def frames(self, keep_frames: bool = False) -> Iterator[TrialFrame]:
+        """Run the trial, yielding at every camera frame."""
+        dt = self.spec.dt_s
+        frame_every = max(1, int(round(1.0 / (self.config.fps * dt))))
+        state, model = self.state, self.model
+        while not self.runner.done:
+            t0 = state.time_s
+            control = GripControl(self.grip.ids, Keyframes(np.array([t0, t0 + dt]),
+                                                           np.stack([self._targets(t0), self._targets(t0 + dt)])))
+            step(model, state, state, control)
+            self.creases.update(state)
+            c = edge_curvatures(model, state.particle_q)
+            shape = classify_bends(c.alpha_bend, c.beta_bend)
+            self._shapes.append((state.time_s, shape))
+            straight: set[str] = set()
+            vision = frame = None
+            if state.step % frame_every == 0:
+                if self.config.trigger != "open-loop" or keep_frames:
+                    frame = self.renderer.render(state.particle_q)
+                    vision = self.pipeline.process(frame, state.time_s)
+                    self.frames_seen += 1
+                if self.config.trigger == "vision" and vision is not None:
+                    straight = {name for name, _ev in vision.triggers}
+                elif self.config.trigger == "oracle":
+                    for layout in self.layouts:
+                        if self.oracle[layout.edge].update(state.time_s, marker_spline_bend(model, state.particle_q, layout)):
+                            straight.add(layout.edge)
+            phase = self.runner.phase
+            switch = self.runner.update(state.time_s, straight)
+            if switch is not None and switch.reason in ("trigger", "open-loop", "timeout"):
+                self.trigger_times[switch.phase] = switch.time_s
+            if vision is not None or frame is not None or state.step % frame_every == 0:
+                yield TrialFrame(state.time_s, phase.name if phase else "done", state.particle_q,
+                                 vision, shape, frame if keep_frames else None)
+
+    def run(self) -> TrialResult:
+        wall0 = time.perf_counter()
+        failure = None
+        try:
+            for _ in self.frames():
+                pass
+        except SimulationDiverged:
+            failure = "diverged"
+        wall = time.perf_counter() - wall0
+        return self._result(failure, wall)
+
+    def _result(self, failure: str | None, wall_s: float) -> TrialResult:
+        changes = _shape_changes(self._shapes)
+        end = self.state.time_s
+        tail = [s for t, s in self._shapes if t >= end - SUCCESS_HOLD_S]
+        held_a = bool(tail) and all(s == "A" for s in tail)
+        timed_out = any(s.reason == "timeout" for s in self.runner.switches)
+        if failure is None:
+            if self.creases.creased:
+                failure = "crease"
+            elif not held_a:
+                failure = "marker-lost" if timed_out and self.config.trigger == "vision" else "wrong-final-shape"
+        return TrialResult(
+            config=self.config,
+            success=failure is None,
+            failure=failure,
+            shape_sequence=[s for s, _ in changes],
+            shape_changes=changes,
+            trigger_times=dict(self.trigger_times),
+            switches=list(self.runner.switches),
+            creases=list(self.creases.events),
+            slip=False,
+            sim_s=end,
+            wall_s=wall_s,
+            frames=self.frames_seen,
+        )
+
+
+def _shape_changes(samples: list[tuple[float, str]], min_dwell_s: float = MIN_DWELL_S) -> list[tuple[str, float]]:
+    runs: list[list] = []
+    for t, s in samples:
+        if runs and runs[-1][0] == s:
+            runs[-1][2] = t
+        else:
+            runs.append([s, t, t])
+    kept = [r for i, r in enumerate(runs) if r[2] - r[1] >= min_dwell_s or i == len(runs) - 1]
+    out: list[tuple[str, float]] = []
+    for s, start, _ in kept:
+        if not out or out[-1][0] != s:
+            out.append((s, start))
+    return out
+
+
+def run_trial(config: TrialConfig) -> TrialResult:
+    return Trial(config).run()

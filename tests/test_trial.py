@@ -1,0 +1,96 @@
+"""Trials closed loop: what a presenter would see happen to the sheet."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from paperviz.cli import app
+from paperviz.control import operations
+from paperviz.control.program import Exit, Phase, Program
+from paperviz.errors import InvalidParameter
+from paperviz.trial import TrialConfig, run_trial
+
+
+@pytest.mark.parametrize("trigger", ["vision", "open-loop"])
+def test_a_nominal_a4_two_handed_trial_goes_d_b_c_a_and_succeeds(trigger):
+    r = run_trial(TrialConfig("two-handed", trigger, "A4"))
+    assert r.success and r.failure is None
+    assert r.shape_sequence[-4:] == ["D", "B", "C", "A"]
+    assert not r.crease and not r.slip
+    assert "pull" in r.trigger_times  # t2: the moment α went straight
+
+
+def test_the_vision_trigger_switches_within_4_ms_of_the_oracle():
+    vision = run_trial(TrialConfig("two-handed", "vision", "A4"))
+    oracle = run_trial(TrialConfig("two-handed", "oracle", "A4"))
+    assert abs(vision.trigger_times["pull"] - oracle.trigger_times["pull"]) <= 0.004
+    assert [s.reason for s in vision.switches if s.phase == "pull"] == ["trigger"]
+
+
+def test_a_nominal_a4_one_handed_trial_succeeds_with_the_vision_trigger():
+    r = run_trial(TrialConfig("one-handed", "vision", "A4"))
+    assert r.success, r.to_dict()
+    assert r.shape_sequence[-1] == "A" and "C" in r.shape_sequence
+    assert [s.reason for s in r.switches if s.phase == "swing-down"] == ["trigger"]
+
+
+def _direct(move_s):
+    def program(spec):
+        k = spec.size_x_m / operations.REFERENCE_WIDTH_M
+        return Program("direct", (
+            Phase("grasp", {}, Exit.after(0.5)),
+            Phase("to-A", {"tilt_rad": 0.5, "inward_m": 0.04 * k}, Exit.after(move_s), ramp_s=move_s),
+            Phase("hold", {}, Exit.after(0.6)),
+        ), initial={"inward_m": 0.0, "tilt_rad": 0.0, "lift_m": 0.0})
+    return program
+
+
+def test_skipping_the_staged_phases_creases_the_sheet(monkeypatch):
+    # From the sagging D straight to A's pose in one quick move (0.15 s).
+    monkeypatch.setitem(operations.OPERATIONS, "two-handed", _direct(0.15))
+    r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
+    assert not r.success and r.failure == "crease" and r.crease
+    assert "A" not in r.shape_sequence
+
+
+def test_skipping_the_staged_phases_slowly_never_reaches_a(monkeypatch):
+    monkeypatch.setitem(operations.OPERATIONS, "two-handed", _direct(0.3))
+    r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
+    assert not r.success and r.shape_sequence[-1] == "B"
+
+
+def test_a_slow_swing_fails_gravity_wins(monkeypatch):
+    slow = operations.one_handed
+
+    def slowed(spec):
+        p = slow(spec)
+        phases = tuple(Phase(ph.name, ph.targets, ph.exit, ramp_s=0.7 if ph.name == "swing-down" else ph.ramp_s)
+                       for ph in p.phases)
+        return Program(p.name, phases, p.initial)
+
+    monkeypatch.setitem(operations.OPERATIONS, "one-handed", slowed)
+    r = run_trial(TrialConfig("one-handed", "vision", "A4"))
+    assert not r.success
+    assert r.failure in ("wrong-final-shape", "marker-lost")
+
+
+def test_run_json_prints_one_object_with_the_contract_keys():
+    out = CliRunner().invoke(app, ["run", "--scenario", "two-handed", "--trigger", "open-loop", "--paper", "A4",
+                                   "--seed", "1", "--json"])
+    assert out.exit_code == 0, out.output
+    d = json.loads(out.output.strip().splitlines()[-1])
+    for key in ("success", "failure", "shape_sequence", "trigger_times", "crease", "slip"):
+        assert key in d
+    assert isinstance(d["success"], bool) and isinstance(d["trigger_times"], dict)
+
+
+def test_bad_trial_parameters_say_what_is_allowed():
+    with pytest.raises(InvalidParameter, match="paper"):
+        TrialConfig(paper="A3")
+    with pytest.raises(InvalidParameter, match="trigger"):
+        TrialConfig(trigger="psychic")  # type: ignore[arg-type]
+    out = CliRunner().invoke(app, ["run", "--scenario", "three-handed"])
+    assert out.exit_code == 2 and "scenario" in out.output and "Traceback" not in out.output
