@@ -14,7 +14,7 @@ console = Console()
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: validate, demo, run."""
+    """Subcommands: validate, demo, run, experiment."""
 
 
 @app.command()
@@ -105,6 +105,46 @@ def run(
         console.print(f"  {s.time_s:6.3f} s  end of {s.phase:<11} ({s.reason})")
     console.print(f"crease: {'yes' if result.crease else 'no'}   slip: {'yes' if result.slip else 'no'}   "
                   f"{result.sim_s:.2f} s simulated in {result.wall_s:.2f} s ({result.rtf:.2f}× real time)")
+
+
+@app.command()
+def experiment(
+    trials: int = typer.Option(30, min=1, max=1000, help="Randomised swing-down trials (each run in both modes)."),
+    seed: int = typer.Option(0, help="Seed of the draws."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    plot_path: str = typer.Option(None, "--plot", help="Write a bar chart (PNG) here."),
+    workers: int = typer.Option(0, help="Processes (0: every core)."),
+) -> None:
+    """Success rate of the swing-down with the vision trigger against fixed timing."""
+    from rich.progress import Progress
+
+    from paperviz.experiment import MODES, plot, run_experiment, summarise
+
+    if as_json:
+        outcomes = run_experiment(trials, seed, workers=workers or None)
+    else:
+        with Progress(console=console) as bar:
+            task = bar.add_task("trials", total=2 * trials)
+            outcomes = run_experiment(trials, seed, workers=workers or None,
+                                      progress=lambda done, total: bar.update(task, completed=done))
+    summary = summarise(outcomes)
+    if plot_path:
+        plot(summary, plot_path)
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    table = Table(title=f"swing-down: {trials} randomised trials, seed {seed}")
+    for col in ("mode", "success", "95 % CI", "failures", *sorted(summary[MODES[0]]["by_paper"])):
+        table.add_column(col)
+    for mode in MODES:
+        m = summary[mode]
+        fails = ", ".join(f"{k} {v}" for k, v in sorted(m["failures"].items())) or "-"
+        table.add_row(mode, f"{m['success_rate']:.1%}", f"{m['ci95'][0]:.0%}–{m['ci95'][1]:.0%}", fails,
+                      *[f"{m['by_paper'][p]:.0%}" for p in sorted(m["by_paper"])])
+    console.print(table)
+    console.print("seed paper, 30 real trials: 90 % with vision, 63.3 % with fixed timing")
+    if plot_path:
+        console.print(f"chart: {plot_path}")
 
 
 class _nothing:

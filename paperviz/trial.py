@@ -30,9 +30,9 @@ from paperviz.paper.solver import step
 from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
 from paperviz.paper.state import SheetState
 from paperviz.vision.camera import Camera, CameraPose, camera_preset
-from paperviz.vision.markers import MARKER_PRESETS
+from paperviz.vision.markers import MARKER_PRESETS, marker_points
 from paperviz.vision.pipeline import VisionPipeline, VisionResult, calibrate
-from paperviz.vision.render import FrameRenderer, RenderOptions
+from paperviz.vision.render import FrameRenderer, Occluder, RenderOptions
 from paperviz.vision.trigger import StraightnessTrigger
 
 Scenario = Literal["two-handed", "one-handed"]
@@ -54,6 +54,9 @@ class TrialConfig:
     noise_sigma: float = 0.0
     stiffness_factor: float = 1.0
     orientation: Literal["short", "long"] | None = None  # None: short for two hands, long for one
+    grip_offset_m: float = 0.0  # the whole grip shifted along the gripped edge (x)
+    occlusion: tuple[float, float] | None = None  # (start s, duration s): a finger hides a dot
+    occluded_marker: int = 1
 
     def __post_init__(self) -> None:
         if self.scenario not in ("two-handed", "one-handed"):
@@ -64,6 +67,8 @@ class TrialConfig:
             raise InvalidParameter("paper", self.paper, "one of " + ", ".join(PRESETS))
         if not 50.0 <= self.fps <= 1000.0:
             raise InvalidParameter("fps", self.fps, "a frame rate from 50 to 1000 frames/s")
+        if self.occlusion is not None and not (self.occlusion[0] >= 0 and self.occlusion[1] > 0):
+            raise InvalidParameter("occlusion", self.occlusion, "(start ≥ 0 s, duration > 0 s)")
         if self.orientation not in (None, "short", "long"):
             raise InvalidParameter("orientation", self.orientation, "'short' or 'long'")
 
@@ -178,8 +183,28 @@ class Trial:
     def _targets(self, t: float) -> np.ndarray:
         a = self.runner.targets(t)
         if isinstance(self.grip, TwoHandPads):
-            return self.grip.targets(a.get("inward_m", 0.0), a.get("lift_m", 0.0), a.get("tilt_rad", 0.0))
-        return self.grip.targets(a.get("pitch_rad", 0.0), a.get("push_m", 0.0))
+            out = self.grip.targets(a.get("inward_m", 0.0), a.get("lift_m", 0.0), a.get("tilt_rad", 0.0))
+        else:
+            out = self.grip.targets(a.get("pitch_rad", 0.0), a.get("push_m", 0.0))
+        # A grip offset: the sheet sits off-centre in the hand, so the hand (and its pivot) are
+        # displaced along x relative to the sheet (and the camera, fixed to the world).
+        out[:, 0] += self.config.grip_offset_m
+        return out
+
+    def _occluders(self, t: float) -> list[Occluder]:
+        """A fingertip between the camera and one dot while the occlusion lasts."""
+        occ = self.config.occlusion
+        if occ is None or not occ[0] <= t < occ[0] + occ[1]:
+            return []
+        layout = self.layouts[0]
+        dot = marker_points(self.model, self.state.particle_q, layout)[min(self.config.occluded_marker, layout.count - 1)]
+        towards = self.camera.eye - dot
+        centre = dot + 0.3 * towards
+        side = np.cross(towards, [0.0, 0.0, 1.0])
+        side /= max(np.linalg.norm(side), 1e-12)
+        up = np.cross(side, towards / np.linalg.norm(towards))
+        half = 0.3 * max(self.spec.size_x_m, self.spec.size_y_m) / REFERENCE_SHEET_M * 0.01
+        return [Occluder(np.array([centre + half * (a * side + b * up) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]))]
 
     def _hanging_reference(self) -> np.ndarray:
         """The sheet settled in the one-handed grip: the pose the camera is calibrated on."""
@@ -208,7 +233,7 @@ class Trial:
             vision = frame = None
             if state.step % frame_every == 0:
                 if self.config.trigger != "open-loop" or keep_frames:
-                    frame = self.renderer.render(state.particle_q)
+                    frame = self.renderer.render(state.particle_q, self._occluders(state.time_s))
                     vision = self.pipeline.process(frame, state.time_s)
                     self.frames_seen += 1
                 if self.config.trigger == "vision" and vision is not None:
