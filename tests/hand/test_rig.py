@@ -1,0 +1,194 @@
+"""Rigs as data: every preset puts its pads on every sheet size, either way round, and works."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from paperviz.errors import InvalidParameter
+from paperviz.hand.finger import fingertip, in_joint_limits
+from paperviz.hand.grasp import combine_holds, pad_footprint_xy, tangential_force
+from paperviz.hand.pd import Trajectory
+from paperviz.hand.rig import RIG_PRESETS, Rig, rig_preset
+from paperviz.paper import SheetState, build_model, paper_preset
+from paperviz.paper.solver import step
+
+SHEETS = [(p, rotated) for p in ("A4", "A5", "B5", "Letter") for rotated in (False, True)]
+
+
+def sheet(paper: str, rotated: bool):
+    spec = paper_preset(paper)
+    return spec.rotated() if rotated else spec
+
+
+def test_there_are_three_presets_and_an_unknown_name_lists_them():
+    assert RIG_PRESETS == ("two-handed-jig", "two-handed", "one-handed")
+    for name in RIG_PRESETS:
+        assert isinstance(rig_preset(name), Rig)
+    with pytest.raises(InvalidParameter) as err:
+        rig_preset("three-handed")
+    assert err.value.name == "rig"
+    for name in RIG_PRESETS:
+        assert name in str(err.value)
+
+
+@pytest.mark.parametrize("name", RIG_PRESETS)
+@pytest.mark.parametrize("paper, rotated", SHEETS)
+def test_pads_sit_on_the_sheet_at_home(name, paper, rotated):
+    spec = sheet(paper, rotated)
+    rig = rig_preset(name, spec)
+    model = build_model(spec)
+    half = np.array([spec.size_x_m, spec.size_y_m]) / 2
+    ids = rig.pad_particles(model)
+    for i, (finger, xy) in enumerate(zip(rig.fingers, rig.grasp_xy)):
+        pose = rig.pad_pose(None, i)
+        np.testing.assert_allclose(pose.translation, [xy[0], xy[1], 0.0], atol=1e-12)  # touching the flat sheet
+        assert abs(abs(pose.normal[2]) - 1.0) < 1e-12  # face parallel to it
+        corners = pad_footprint_xy(xy, rig.pads[i], rig.depth_axis_xy(i))
+        assert np.all(np.abs(corners) <= half + 1e-12), f"{finger.name} hangs off the sheet"
+        assert len(ids[i]) >= 1
+        # what it holds lies under it (within a cell of its footprint)
+        cell = np.array([spec.spacing_x_m, spec.spacing_y_m])
+        assert np.all(np.abs(model.particle_q_rest[ids[i], :2] - xy) <= 0.5 * np.abs(corners[2] - corners[0]).max() + cell)
+        # the finger comes from outside the sheet, within its joint limits
+        assert np.any(np.abs(np.array(finger.base[:2])) > half)
+        assert in_joint_limits(finger, rig.home_q[i])
+    held = [set(map(int, i)) for i, r in zip(ids, rig.roles) if r == "pinch"] + [set(map(int, rig.jig_particles(model)))]
+    assert sum(len(h) for h in held) == len(set().union(*held)), "two grips share a particle"
+    assert rig.joint_count == len(rig.home()) == len(rig.joint_names)
+
+
+@pytest.mark.parametrize("paper, rotated", SHEETS)
+def test_the_jig_rig_holds_one_beta_side_and_works_the_other_with_two_fingers(paper, rotated):
+    spec = sheet(paper, rotated)
+    rig = rig_preset("two-handed-jig", spec)
+    model = build_model(spec)
+    jig = rig.jig_particles(model)
+    assert len(jig) >= 4 and np.all(model.particle_q_rest[jig, 0] < -0.5 * spec.size_x_m + 2 * spec.spacing_x_m)
+    assert len(rig.fingers) == 2 and rig.roles == ("pinch", "pinch") and rig.arm is None
+    xs = [xy[0] for xy in rig.grasp_xy]
+    assert min(xs) > 0 and xs[0] > xs[1]  # both on the far side: one at the edge, one further in
+    assert rig.joint_count == 4  # the paper's Joint [0]–[3]
+
+
+@pytest.mark.parametrize("paper, rotated", SHEETS)
+def test_the_two_handed_rig_is_a_mirror_image(paper, rotated):
+    rig = rig_preset("two-handed", sheet(paper, rotated))
+    assert len(rig.fingers) == 4 and not rig.jig
+    left, right = np.array(rig.grasp_xy[:2]), np.array(rig.grasp_xy[2:])
+    np.testing.assert_allclose(left * [-1, 1], right)
+    for a, b in zip(rig.fingers[:2], rig.fingers[2:]):
+        np.testing.assert_allclose(np.array(a.base) * [-1, 1, 1], b.base)
+
+
+def test_the_one_handed_rig_pinches_the_corners_pushes_the_middle_and_swings():
+    spec = paper_preset("A4")
+    rig = rig_preset("one-handed", spec)
+    assert rig.roles == ("pinch", "push", "pinch") and rig.sync == ((0, 2),)
+    assert rig.home_q[0] == rig.home_q[2]
+    grip_y = rig.grasp_xy[0][1]
+    assert grip_y - rig.arm.pivot[1] == pytest.approx(0.25, abs=0.015)  # pivot ≈ 0.25 m behind the grip
+    assert rig.pad_pose(None, 1).normal[2] == pytest.approx(1.0)  # the middle pad faces up, under the sheet
+    q = rig.home()
+    q[rig.arm_index] = 0.3
+    for i in range(3):
+        assert rig.pad_pose(q, i).translation[2] > 0.05  # the swing lifts the whole hand
+    # First and third fingers given the same joints move the same way.
+    q[rig.finger_slice(0)] += [0.1, -0.2]
+    q[rig.finger_slice(2)] += [0.1, -0.2]
+    d0 = rig.pad_pose(q, 0).translation - rig.pad_pose(rig.home(), 0).translation
+    d2 = rig.pad_pose(q, 2).translation - rig.pad_pose(rig.home(), 2).translation
+    assert np.linalg.norm(d0 - d2) < 1e-12
+
+
+def test_ik_through_the_rig_returns_home_and_reaches_targets_with_the_arm_swung():
+    rig = rig_preset("one-handed")
+    for i in range(3):
+        np.testing.assert_allclose(rig.finger_ik(i, rig.pad_pose(None, i).translation), rig.home_q[i], atol=1e-9)
+    q = rig.home()
+    q[rig.arm_index] = -0.4
+    up = rig.pad_pose(q, 1).translation + rig.hand_pose(q).apply_vector([0.0, 0.0, 0.01])
+    qf = rig.finger_ik(1, up, q)
+    np.testing.assert_allclose(fingertip(rig.fingers[1], qf, rig.hand_pose(q)), up, atol=1e-9)
+
+
+def test_a_rig_refuses_a_sheet_it_was_not_laid_out_for():
+    rig = rig_preset("two-handed", paper_preset("A4"))
+    with pytest.raises(InvalidParameter, match="laid out for"):
+        rig.pad_particles(build_model(paper_preset("A5")))
+
+
+def test_the_rig_servo_moves_every_joint_in_realistic_time():
+    rig = rig_preset("one-handed")
+    servo = rig.servo()
+    np.testing.assert_allclose(servo.q, rig.home())
+    target = rig.home() + 0.3
+    for _ in range(50):
+        servo.step(target)
+    assert np.all(np.abs(servo.q - rig.home()) > 0.1)  # all moving
+    assert np.all(np.abs(servo.q - target) > 1e-3)  # none there yet after 50 ms
+    for _ in range(450):
+        servo.step(target)
+    np.testing.assert_allclose(servo.q, target, atol=2e-3)
+
+
+def test_one_handed_corners_hold_while_the_middle_finger_pushes_the_edge_up():
+    """The rig's own pieces, stepped as a trial runner would, lock α convex up."""
+    spec = paper_preset("A4")
+    rig = rig_preset("one-handed", spec)
+    model = build_model(spec)
+    state = SheetState.rest(model)
+    servo = rig.servo()
+    pinches = rig.pinches(model, state.particle_q)
+    pushes = rig.push_contacts()
+    # The middle pad rises 12 mm over 60 ms; the corner fingers and the arm stay.
+    mid = 1
+    raised = rig.pad_pose(None, mid).translation + [0.0, 0.0, 0.012]
+    goal = rig.home()
+    goal[rig.finger_slice(mid)] = rig.finger_ik(mid, raised)
+    plan = Trajectory(np.array([0.0, 0.06]), np.stack([rig.home(), goal]))
+    edge = model.edge_alpha(0)
+    poses = rig.pad_poses(servo.q)
+    dt = spec.dt_s
+    for _ in range(200):
+        t = state.time_s
+        servo.step(plan.at(t + dt), dt, plan.velocity(t))
+        after = rig.pad_poses(servo.q)
+        holds = [(p.particle_ids, p.targets(poses[i]), p.targets(after[i])) for i, p in pinches.items()]
+        step(model, state, state, combine_holds(t, dt, holds))
+        for i, contact in pushes.items():
+            contact.move_to(after[i], dt)
+            contact.resolve(state.particle_q, state.particle_qd, dt)
+            assert not np.any(contact.inside(state.particle_q))
+        poses = after
+    z = state.particle_q[edge, 2]
+    middle = z[len(edge) // 2]
+    assert middle > 0.008  # lifted by the pad
+    assert middle > z[0] + 0.008 and middle > z[-1] + 0.008  # α convex toward +z between the held corners
+    for i, p in pinches.items():
+        np.testing.assert_allclose(state.particle_q[p.particle_ids], p.targets(poses[i]), atol=1e-12)
+
+
+def test_pulling_a_finger_away_from_the_jig_loads_its_sponge_until_it_slips():
+    spec = paper_preset("A4")
+    rig = rig_preset("two-handed-jig", spec)
+    model = build_model(spec)
+    pinches = rig.pinches(model, model.particle_q_rest)
+    outer = rig.finger_index("right-outer")
+    home = rig.home()
+    assert all(np.allclose(f, 0.0) for f in rig.grip_pulls(model, pinches, rig.pad_poses(home)).values())
+    pulls = {}
+    for over in (0.001, 0.002, 0.006):
+        q = home.copy()
+        q[rig.finger_slice(outer)] = rig.finger_ik(outer, rig.pad_pose(home, outer).translation + [over, 0.0, 0.0])
+        poses = rig.pad_poses(q)
+        pull = rig.grip_pulls(model, pinches, poses)[outer]
+        assert pull[0] < 0  # the sheet pulls the pad back toward the jig
+        pulls[over] = tangential_force(pull, poses[outer].normal)
+    assert pulls[0.002] == pytest.approx(2 * pulls[0.001], rel=0.05)  # an elastic sponge
+    limit = pinches[outer].friction_limit_n
+    assert pulls[0.002] < limit < pulls[0.006]
+    assert pinches[outer].check_slip(1.0, pulls[0.002]) is False
+    assert pinches[outer].check_slip(1.001, pulls[0.006]) is True
+    assert pinches[outer].slip.pad == "right-outer"
+    assert outer not in rig.grip_pulls(model, pinches, rig.pad_poses(home))  # released: no longer loaded
