@@ -21,6 +21,7 @@ from paperviz.control.oracle import marker_spline_bend
 from paperviz.control.program import ProgramRunner, Switch, TriggerMode
 from paperviz.control.scripted import OneHandFingers, TwoHandPads
 from paperviz.errors import InvalidParameter, SimulationDiverged
+from paperviz.hand.grasp import PadSpec, SlipEvent, span_pulls
 from paperviz.paper.control import GripControl, Keyframes
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
 from paperviz.paper.model import SheetModel, build_model
@@ -176,6 +177,9 @@ class Trial:
         self.pipeline = VisionPipeline(calibrate(self.model, self.camera, self.layouts, reference))
         self.oracle = {layout.edge: StraightnessTrigger() for layout in self.layouts}
         self.creases = CreaseMonitor(self.model)
+        self.pad = PadSpec()
+        self.slips: list[SlipEvent] = []
+        self._held = self.grip.ids.copy()
         self.trigger_times: dict[str, float] = {}
         self._shapes: list[tuple[float, str]] = []
         self.frames_seen = 0
@@ -206,6 +210,22 @@ class Trial:
         half = 0.3 * max(self.spec.size_x_m, self.spec.size_y_m) / REFERENCE_SHEET_M * 0.01
         return [Occluder(np.array([centre + half * (a * side + b * up) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]))]
 
+    def _check_slip(self, t: float, targets: np.ndarray) -> None:
+        """Two hands pulling a straight sheet further apart shear their sponge pads; past the
+        friction limit the pad slips and lets go (the paper: overstretching makes the fingers
+        slip). The pull comes from the pads' own kinematics (see docs/hand.md)."""
+        if not isinstance(self.grip, TwoHandPads) or self.slips:
+            return
+        n = self.grip.n_left
+        rest = self.model.particle_q_rest[self.grip.ids]
+        centres_rest = np.stack([rest[:n].mean(axis=0), rest[n:].mean(axis=0)])
+        centres_now = np.stack([targets[:n].mean(axis=0), targets[n:].mean(axis=0)])
+        k = np.full(2, 2.0 * self.pad.shear_stiffness_n_m)  # two faces per pinch
+        pull = float(np.linalg.norm(span_pulls(centres_rest, centres_now, k)[1]))
+        if pull > self.pad.friction_limit_n:
+            self.slips.append(SlipEvent(t, "right", pull, self.pad.friction_limit_n))
+            self._held = self.grip.ids[:n]  # the right hand lets go
+
     def _hanging_reference(self) -> np.ndarray:
         """The sheet settled in the one-handed grip: the pose the camera is calibrated on."""
         state = SheetState.rest(self.model)
@@ -222,10 +242,12 @@ class Trial:
         state, model = self.state, self.model
         while not self.runner.done:
             t0 = state.time_s
-            control = GripControl(self.grip.ids, Keyframes(np.array([t0, t0 + dt]),
-                                                           np.stack([self._targets(t0), self._targets(t0 + dt)])))
+            a, b = self._targets(t0), self._targets(t0 + dt)
+            keep = np.isin(self.grip.ids, self._held)
+            control = GripControl(self.grip.ids[keep], Keyframes(np.array([t0, t0 + dt]), np.stack([a[keep], b[keep]])))
             step(model, state, state, control)
             self.creases.update(state)
+            self._check_slip(state.time_s, b)
             c = edge_curvatures(model, state.particle_q)
             shape = classify_bends(c.alpha_bend, c.beta_bend)
             self._shapes.append((state.time_s, shape))
@@ -270,6 +292,8 @@ class Trial:
         if failure is None:
             if self.creases.creased:
                 failure = "crease"
+            elif self.slips:
+                failure = "slip"
             elif not held_a:
                 failure = "marker-lost" if timed_out and self.config.trigger == "vision" else "wrong-final-shape"
         return TrialResult(
@@ -281,7 +305,7 @@ class Trial:
             trigger_times=dict(self.trigger_times),
             switches=list(self.runner.switches),
             creases=list(self.creases.events),
-            slip=False,
+            slip=bool(self.slips),
             sim_s=end,
             wall_s=wall_s,
             frames=self.frames_seen,

@@ -94,3 +94,17 @@ def test_bad_trial_parameters_say_what_is_allowed():
         TrialConfig(trigger="psychic")  # type: ignore[arg-type]
     out = CliRunner().invoke(app, ["run", "--scenario", "three-handed"])
     assert out.exit_code == 2 and "scenario" in out.output and "Traceback" not in out.output
+
+
+def test_overstretching_the_sheet_makes_the_pads_slip(monkeypatch):
+    nominal = operations.two_handed
+
+    def overpull(spec):
+        p = nominal(spec)
+        phases = tuple(Phase(ph.name, {**ph.targets, "inward_m": -0.015} if ph.name == "pull" else ph.targets,
+                             Exit.after(0.3) if ph.name == "pull" else ph.exit, ph.ramp_s) for ph in p.phases)
+        return Program(p.name, phases, p.initial)
+
+    monkeypatch.setitem(operations.OPERATIONS, "two-handed", overpull)
+    r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
+    assert r.slip and r.failure == "slip" and not r.success
