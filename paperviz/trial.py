@@ -25,7 +25,7 @@ from paperviz.hand.grasp import PadSpec, SlipEvent, span_pulls
 from paperviz.paper.control import GripControl, Keyframes
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
 from paperviz.paper.model import SheetModel, build_model
-from paperviz.paper.runner import MIN_DWELL_S
+from paperviz.paper.runner import shape_changes
 from paperviz.paper.shapes import classify_bends, edge_curvatures
 from paperviz.paper.solver import step
 from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
@@ -284,7 +284,7 @@ class Trial:
         return self._result(failure, wall)
 
     def _result(self, failure: str | None, wall_s: float) -> TrialResult:
-        changes = _shape_changes(self._shapes)
+        changes = shape_changes(self._shapes)
         end = self.state.time_s
         tail = [s for t, s in self._shapes if t >= end - SUCCESS_HOLD_S]
         held_a = bool(tail) and all(s == "A" for s in tail)
@@ -310,21 +310,6 @@ class Trial:
             wall_s=wall_s,
             frames=self.frames_seen,
         )
-
-
-def _shape_changes(samples: list[tuple[float, str]], min_dwell_s: float = MIN_DWELL_S) -> list[tuple[str, float]]:
-    runs: list[list] = []
-    for t, s in samples:
-        if runs and runs[-1][0] == s:
-            runs[-1][2] = t
-        else:
-            runs.append([s, t, t])
-    kept = [r for i, r in enumerate(runs) if r[2] - r[1] >= min_dwell_s or i == len(runs) - 1]
-    out: list[tuple[str, float]] = []
-    for s, start, _ in kept:
-        if not out or out[-1][0] != s:
-            out.append((s, start))
-    return out
 
 
 def run_trial(config: TrialConfig) -> TrialResult:

@@ -40,20 +40,7 @@ class SheetRun:
 
     def shape_changes(self, since_s: float = 0.0, min_dwell_s: float = MIN_DWELL_S) -> list[tuple[str, float]]:
         """(shape, time it began) for each shape that lasted at least min_dwell_s."""
-        runs: list[list] = []  # [shape, start, end]
-        for s in self.samples:
-            if s.time_s < since_s:
-                continue
-            if runs and runs[-1][0] == s.shape:
-                runs[-1][2] = s.time_s
-            else:
-                runs.append([s.shape, s.time_s, s.time_s])
-        kept = [r for i, r in enumerate(runs) if r[2] - r[1] >= min_dwell_s or i == len(runs) - 1]
-        out: list[tuple[str, float]] = []
-        for shape, start, _end in kept:
-            if not out or out[-1][0] != shape:
-                out.append((shape, start))
-        return out
+        return shape_changes([(s.time_s, s.shape) for s in self.samples if s.time_s >= since_s], min_dwell_s)
 
     @property
     def creased(self) -> bool:
@@ -62,6 +49,23 @@ class SheetRun:
     @property
     def final_shape(self) -> str:
         return self.samples[-1].shape if self.samples else "C"
+
+
+def shape_changes(samples: list[tuple[float, str]], min_dwell_s: float = MIN_DWELL_S) -> list[tuple[str, float]]:
+    """(shape, start time) of each run of (time, shape) samples lasting ≥ min_dwell_s; the last
+    run always counts, and neighbours that become equal once transients go are merged."""
+    runs: list[list] = []  # [shape, start, end]
+    for t, shape in samples:
+        if runs and runs[-1][0] == shape:
+            runs[-1][2] = t
+        else:
+            runs.append([shape, t, t])
+    kept = [r for i, r in enumerate(runs) if r[2] - r[1] >= min_dwell_s or i == len(runs) - 1]
+    out: list[tuple[str, float]] = []
+    for shape, start, _end in kept:
+        if not out or out[-1][0] != shape:
+            out.append((shape, start))
+    return out
 
 
 def simulate(
