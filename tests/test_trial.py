@@ -30,10 +30,10 @@ def test_the_vision_trigger_switches_within_4_ms_of_the_oracle():
     assert [s.reason for s in vision.switches if s.phase == "pull"] == ["trigger"]
 
 
-def test_a_nominal_a4_one_handed_trial_succeeds_with_the_vision_trigger():
+def test_a_nominal_a4_one_handed_trial_goes_d_c_e_a_with_the_vision_trigger():
     r = run_trial(TrialConfig("one-handed", "vision", "A4"))
     assert r.success, r.to_dict()
-    assert r.shape_sequence[-1] == "A" and "C" in r.shape_sequence
+    assert r.shape_sequence[-4:] == ["D", "C", "E", "A"]
     assert [s.reason for s in r.switches if s.phase == "swing-down"] == ["trigger"]
 
 

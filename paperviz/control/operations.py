@@ -54,7 +54,7 @@ def one_handed(spec: PaperSpec) -> Program:
             Phase("grasp", {}, Exit.after(0.5)),
             Phase("swing-up", {"pitch_rad": 0.4}, Exit.after(0.4), ramp_s=0.4),
             Phase("stop", {}, Exit.after(0.3)),
-            Phase("swing-down", {"pitch_rad": -0.2}, Exit.on_straight("beta", timeout_s=0.3, fallback_s=0.226), ramp_s=0.1),
+            Phase("swing-down", {"pitch_rad": -0.4}, Exit.on_straight("beta", timeout_s=0.3, fallback_s=0.17), ramp_s=0.1),
             Phase("push", {"push_m": PUSH_PER_WIDTH * spec.size_x_m}, Exit.after(0.1), ramp_s=0.1),
             Phase("return", {"pitch_rad": 0.0}, Exit.after(0.5), ramp_s=0.5),
             Phase("hold", {}, Exit.after(0.6)),
