@@ -22,6 +22,7 @@ from paperviz.trial import TrialConfig, TrialResult, run_trial
 MODES = ("vision", "open-loop")
 PAPERS = ("A4", "A5", "B5", "Letter")
 OCCLUSION_CHANCE = 0.15
+COLOURS = {"vision": "tab:blue", "open-loop": "tab:gray"}
 
 
 @dataclass(frozen=True)
@@ -144,7 +145,7 @@ def plot(summary: dict, path: str) -> None:
     rates = [summary[m]["success_rate"] for m in MODES]
     lo = [summary[m]["success_rate"] - summary[m]["ci95"][0] for m in MODES]
     hi = [summary[m]["ci95"][1] - summary[m]["success_rate"] for m in MODES]
-    ax0.bar(MODES, rates, yerr=[lo, hi], capsize=6, color=["tab:blue", "tab:gray"])
+    ax0.bar(MODES, rates, yerr=[lo, hi], capsize=6, color=[COLOURS[m] for m in MODES])
     ax0.set_ylim(0, 1)
     ax0.set_ylabel("success rate")
     ax0.set_title(f"swing-down, {summary[MODES[0]]['trials']} trials per mode (95 % Wilson)")
@@ -152,7 +153,7 @@ def plot(summary: dict, path: str) -> None:
     x = np.arange(len(PAPERS))
     for j, mode in enumerate(MODES):
         vals = [summary[mode]["by_paper"].get(p, 0.0) for p in PAPERS]
-        ax1.bar(x + (j - 0.5) * width, vals, width, label=mode)
+        ax1.bar(x + (j - 0.5) * width, vals, width, label=mode, color=COLOURS[mode])
     ax1.set_xticks(x, PAPERS)
     ax1.set_ylim(0, 1)
     ax1.set_title("by paper size")
