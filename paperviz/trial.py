@@ -22,6 +22,8 @@ from paperviz.control.program import ProgramRunner, Switch, TriggerMode
 from paperviz.control.scripted import OneHandFingers, TwoHandPads
 from paperviz.errors import InvalidParameter, SimulationDiverged
 from paperviz.hand.grasp import PadSpec, SlipEvent, span_pulls
+from paperviz.hand.pd import ARM_BANDWIDTH_RAD_S, JointServo, JointSet, PDGains
+from paperviz.hand.rig import ARM_FIGURES
 from paperviz.paper.control import GripControl, Keyframes
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
 from paperviz.paper.model import SheetModel, build_model
@@ -180,6 +182,10 @@ class Trial:
         self.pad = PadSpec()
         self.slips: list[SlipEvent] = []
         self._held = self.grip.ids.copy()
+        # One hand: the arm joint is a motor under 1 kHz PD, so a commanded swing takes time.
+        self.arm = None if two else arm_servo()
+        self.arm_log: list[tuple[float, float, float]] = []  # (t s, commanded rad, actual rad)
+        self._pitch = (0.0, 0.0)  # the arm's angle at the start and end of the current step
         self.trigger_times: dict[str, float] = {}
         self._shapes: list[tuple[float, str]] = []
         self.frames_seen = 0
@@ -189,7 +195,8 @@ class Trial:
         if isinstance(self.grip, TwoHandPads):
             out = self.grip.targets(a.get("inward_m", 0.0), a.get("lift_m", 0.0), a.get("tilt_rad", 0.0))
         else:
-            out = self.grip.targets(a.get("pitch_rad", 0.0), a.get("push_m", 0.0))
+            pitch = self._pitch[1] if self.arm is not None and t > self.state.time_s else self._pitch[0]
+            out = self.grip.targets(pitch if self.arm is not None else a.get("pitch_rad", 0.0), a.get("push_m", 0.0))
         # A grip offset: the sheet sits off-centre in the hand, so the hand (and its pivot) are
         # displaced along x relative to the sheet (and the camera, fixed to the world).
         out[:, 0] += self.config.grip_offset_m
@@ -242,6 +249,13 @@ class Trial:
         state, model = self.state, self.model
         while not self.runner.done:
             t0 = state.time_s
+            if self.arm is not None:
+                command = self.runner.targets(t0 + dt).get("pitch_rad", 0.0)
+                speed = (command - self.runner.targets(t0).get("pitch_rad", 0.0)) / dt
+                before = float(self.arm.q[0])
+                after = float(self.arm.step(np.array([command]), dt, np.array([speed]))[0])
+                self._pitch = (before, after)
+                self.arm_log.append((t0 + dt, command, after))
             a, b = self._targets(t0), self._targets(t0 + dt)
             keep = np.isin(self.grip.ids, self._held)
             control = GripControl(self.grip.ids[keep], Keyframes(np.array([t0, t0 + dt]), np.stack([a[keep], b[keep]])))
@@ -310,6 +324,14 @@ class Trial:
             wall_s=wall_s,
             frames=self.frames_seen,
         )
+
+
+def arm_servo() -> JointServo:
+    """The one-handed arm joint (figures: paperviz.hand.rig.ARM_FIGURES) under PD control."""
+    f = ARM_FIGURES
+    joints = JointSet(("arm",), np.array([f["inertia_kg_m2"]]), np.array([f["max_torque_nm"]]),
+                      np.array([f["max_speed_rad_s"]]), np.array([f["limits_rad"][0]]), np.array([f["limits_rad"][1]]))
+    return JointServo(joints, PDGains.tuned(joints.inertia_kg_m2, ARM_BANDWIDTH_RAD_S), np.zeros(1))
 
 
 def run_trial(config: TrialConfig) -> TrialResult:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 import pytest
 from typer.testing import CliRunner
 
@@ -108,3 +110,21 @@ def test_overstretching_the_sheet_makes_the_pads_slip(monkeypatch):
     monkeypatch.setitem(operations.OPERATIONS, "two-handed", overpull)
     r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
     assert r.slip and r.failure == "slip" and not r.success
+
+
+def test_the_arm_is_a_pd_motor_a_commanded_swing_takes_time_within_its_limits():
+    from paperviz.hand.rig import ARM_FIGURES
+    from paperviz.trial import Trial
+
+    trial = Trial(TrialConfig("one-handed", "open-loop", "A4"))
+    trial.run()
+    t, command, actual = (np.array(c) for c in zip(*trial.arm_log))
+    speed = np.abs(np.diff(actual)) / 0.001
+    assert speed.max() <= ARM_FIGURES["max_speed_rad_s"] + 1e-9
+    # The command stops dead at the bottom of the swing; a torque-limited motor cannot: it
+    # runs on past the target (v²/2a ≈ 0.045 rad at 6 rad/s and 400 rad/s²), then settles.
+    bottom = t[np.argmax(command <= command.min() + 1e-9)]
+    after = (t >= bottom) & (t <= bottom + 0.05)
+    assert np.abs(actual[after] - command[after]).max() > 0.02
+    settled = (t >= bottom + 0.25) & (t <= bottom + 0.3)
+    assert np.abs(actual[settled] - command[settled]).max() < 0.01
