@@ -185,18 +185,18 @@ class Trial:
         # One hand: the arm joint is a motor under 1 kHz PD, so a commanded swing takes time.
         self.arm = None if two else arm_servo()
         self.arm_log: list[tuple[float, float, float]] = []  # (t s, commanded rad, actual rad)
-        self._pitch = (0.0, 0.0)  # the arm's angle at the start and end of the current step
         self.trigger_times: dict[str, float] = {}
         self._shapes: list[tuple[float, str]] = []
         self.frames_seen = 0
 
-    def _targets(self, t: float) -> np.ndarray:
+    def _targets(self, t: float, arm_rad: float | None = None) -> np.ndarray:
+        """(P, 3) held-particle positions at time t; arm_rad: the arm servo's actual angle."""
         a = self.runner.targets(t)
         if isinstance(self.grip, TwoHandPads):
             out = self.grip.targets(a.get("inward_m", 0.0), a.get("lift_m", 0.0), a.get("tilt_rad", 0.0))
         else:
-            pitch = self._pitch[1] if self.arm is not None and t > self.state.time_s else self._pitch[0]
-            out = self.grip.targets(pitch if self.arm is not None else a.get("pitch_rad", 0.0), a.get("push_m", 0.0))
+            pitch = a.get("pitch_rad", 0.0) if arm_rad is None else arm_rad
+            out = self.grip.targets(pitch, a.get("push_m", 0.0))
         # A grip offset: the sheet sits off-centre in the hand, so the hand (and its pivot) are
         # displaced along x relative to the sheet (and the camera, fixed to the world).
         out[:, 0] += self.config.grip_offset_m
@@ -249,14 +249,14 @@ class Trial:
         state, model = self.state, self.model
         while not self.runner.done:
             t0 = state.time_s
+            before = after = None
             if self.arm is not None:
                 command = self.runner.targets(t0 + dt).get("pitch_rad", 0.0)
                 speed = (command - self.runner.targets(t0).get("pitch_rad", 0.0)) / dt
                 before = float(self.arm.q[0])
                 after = float(self.arm.step(np.array([command]), dt, np.array([speed]))[0])
-                self._pitch = (before, after)
                 self.arm_log.append((t0 + dt, command, after))
-            a, b = self._targets(t0), self._targets(t0 + dt)
+            a, b = self._targets(t0, before), self._targets(t0 + dt, after)
             keep = np.isin(self.grip.ids, self._held)
             control = GripControl(self.grip.ids[keep], Keyframes(np.array([t0, t0 + dt]), np.stack([a[keep], b[keep]])))
             step(model, state, state, control)
@@ -282,7 +282,7 @@ class Trial:
             switch = self.runner.update(state.time_s, straight)
             if switch is not None and switch.reason in ("trigger", "open-loop", "timeout"):
                 self.trigger_times[switch.phase] = switch.time_s
-            if vision is not None or frame is not None or state.step % frame_every == 0:
+            if state.step % frame_every == 0:
                 yield TrialFrame(state.time_s, phase.name if phase else "done", state.particle_q,
                                  vision, shape, frame if keep_frames else None)
 

@@ -60,6 +60,26 @@ def _solve_rigid_distances(q, w, ids, rest):
         q[b, 2] -= wb * s * dz
 
 
+@numba.njit(cache=True, inline="always")
+def _hinge_frame(q, i0, i1, i2, i3):
+    """Edge e = p1 − p0, wings a = p2 − p0 and b = p3 − p0, and the normals nA = e × a,
+    nB = b × e of the hinge (p0, p1, p2, p3), as 15 scalars (see hinge.py)."""
+    ex = q[i1, 0] - q[i0, 0]
+    ey = q[i1, 1] - q[i0, 1]
+    ez = q[i1, 2] - q[i0, 2]
+    ax = q[i2, 0] - q[i0, 0]
+    ay = q[i2, 1] - q[i0, 1]
+    az = q[i2, 2] - q[i0, 2]
+    bx = q[i3, 0] - q[i0, 0]
+    by = q[i3, 1] - q[i0, 1]
+    bz = q[i3, 2] - q[i0, 2]
+    return (
+        ex, ey, ez, ax, ay, az, bx, by, bz,
+        ey * az - ez * ay, ez * ax - ex * az, ex * ay - ey * ax,
+        by * ez - bz * ey, bz * ex - bx * ez, bx * ey - by * ex,
+    )
+
+
 @numba.njit(cache=True, fastmath=False, boundscheck=False)
 def _solve_hinges(q, w, ids, rest, stiffness, lam, h2):
     # XPBD dihedral: C = θ − θ0, gradients after Bridson et al. 2003 (see hinge.py).
@@ -69,26 +89,11 @@ def _solve_hinges(q, w, ids, rest, stiffness, lam, h2):
         i1 = ids[k, 1]
         i2 = ids[k, 2]
         i3 = ids[k, 3]
-        ex = q[i1, 0] - q[i0, 0]
-        ey = q[i1, 1] - q[i0, 1]
-        ez = q[i1, 2] - q[i0, 2]
+        ex, ey, ez, ax, ay, az, bx, by, bz, nax, nay, naz, nbx, nby, nbz = _hinge_frame(q, i0, i1, i2, i3)
         e_len = math.sqrt(ex * ex + ey * ey + ez * ez)
         if e_len < 1e-12:
             continue
         ux, uy, uz = ex / e_len, ey / e_len, ez / e_len
-        ax = q[i2, 0] - q[i0, 0]
-        ay = q[i2, 1] - q[i0, 1]
-        az = q[i2, 2] - q[i0, 2]
-        bx = q[i3, 0] - q[i0, 0]
-        by = q[i3, 1] - q[i0, 1]
-        bz = q[i3, 2] - q[i0, 2]
-        # nA = e × a, nB = b × e
-        nax = ey * az - ez * ay
-        nay = ez * ax - ex * az
-        naz = ex * ay - ey * ax
-        nbx = by * ez - bz * ey
-        nby = bz * ex - bx * ez
-        nbz = bx * ey - by * ex
         na2 = nax * nax + nay * nay + naz * naz
         nb2 = nbx * nbx + nby * nby + nbz * nbz
         if na2 < 1e-30 or nb2 < 1e-30:
@@ -188,23 +193,10 @@ def step_kernel(
 def hinge_angle_kernel(q, ids, out):
     """Signed dihedral angle (rad) of every hinge into out: (H,); see hinge.py."""
     for k in range(ids.shape[0]):
-        i0, i1, i2, i3 = ids[k, 0], ids[k, 1], ids[k, 2], ids[k, 3]
-        ex = q[i1, 0] - q[i0, 0]
-        ey = q[i1, 1] - q[i0, 1]
-        ez = q[i1, 2] - q[i0, 2]
+        ex, ey, ez, _ax, _ay, _az, _bx, _by, _bz, nax, nay, naz, nbx, nby, nbz = _hinge_frame(
+            q, ids[k, 0], ids[k, 1], ids[k, 2], ids[k, 3]
+        )
         e_len = math.sqrt(ex * ex + ey * ey + ez * ez)
-        ax = q[i2, 0] - q[i0, 0]
-        ay = q[i2, 1] - q[i0, 1]
-        az = q[i2, 2] - q[i0, 2]
-        bx = q[i3, 0] - q[i0, 0]
-        by = q[i3, 1] - q[i0, 1]
-        bz = q[i3, 2] - q[i0, 2]
-        nax = ey * az - ez * ay
-        nay = ez * ax - ex * az
-        naz = ex * ay - ey * ax
-        nbx = by * ez - bz * ey
-        nby = bz * ex - bx * ez
-        nbz = bx * ey - by * ex
         cx = nay * nbz - naz * nby
         cy = naz * nbx - nax * nbz
         cz = nax * nby - nay * nbx
