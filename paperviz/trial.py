@@ -21,9 +21,9 @@ from paperviz.control.oracle import marker_spline_bend
 from paperviz.control.program import ProgramRunner, Switch, TriggerMode
 from paperviz.control.scripted import OneHandFingers, TwoHandPads
 from paperviz.errors import InvalidParameter, SimulationDiverged
+from paperviz.hand.drive import OneHandDrive, TwoHandDrive
 from paperviz.hand.grasp import PadSpec, SlipEvent, span_pulls
-from paperviz.hand.pd import ARM_BANDWIDTH_RAD_S, JointServo, JointSet, PDGains
-from paperviz.hand.rig import ARM_FIGURES
+from paperviz.hand.rig import rig_preset
 from paperviz.paper.control import GripControl, Keyframes
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
 from paperviz.paper.model import SheetModel, build_model
@@ -36,11 +36,14 @@ from paperviz.vision.camera import Camera, CameraPose, camera_preset
 from paperviz.vision.markers import MARKER_PRESETS, marker_points
 from paperviz.vision.pipeline import VisionPipeline, VisionResult, calibrate
 from paperviz.vision.render import FrameRenderer, Occluder, RenderOptions
-from paperviz.vision.trigger import StraightnessTrigger
+from paperviz.vision.trigger import StraightnessTrigger, TriggerSettings
 
 Scenario = Literal["two-handed", "one-handed"]
 SUCCESS_HOLD_S = 0.5  # shape A must last this long at the end
 REFERENCE_SHEET_M = 0.18  # the camera presets frame the seed paper's 18 cm sheet
+# The hand's joints take a few ms to follow a switch, so the triggers fire that much ahead
+# of the straight edge by extrapolating its bend (TriggerSettings.lead_s); tuned on A4.
+TRIGGER_LEAD_S = {"two-handed": 0.008, "one-handed": 0.004}
 
 
 @dataclass(frozen=True)
@@ -176,31 +179,39 @@ class Trial:
             self.model, self.camera, self.layouts, RenderOptions(noise_sigma=config.noise_sigma), seed=config.seed
         )
         reference = None if two else self._hanging_reference()
-        self.pipeline = VisionPipeline(calibrate(self.model, self.camera, self.layouts, reference))
-        self.oracle = {layout.edge: StraightnessTrigger() for layout in self.layouts}
+        triggers = TriggerSettings(lead_s=TRIGGER_LEAD_S[config.scenario])
+        self.pipeline = VisionPipeline(calibrate(self.model, self.camera, self.layouts, reference), trigger_settings=triggers)
+        self.oracle = {layout.edge: StraightnessTrigger(triggers) for layout in self.layouts}
         self.creases = CreaseMonitor(self.model)
         self.pad = PadSpec()
         self.slips: list[SlipEvent] = []
         self._held = self.grip.ids.copy()
-        # One hand: the arm joint is a motor under 1 kHz PD, so a commanded swing takes time.
-        self.arm = None if two else arm_servo()
-        self.arm_log: list[tuple[float, float, float]] = []  # (t s, commanded rad, actual rad)
+        # Every joint (fingers, wrists, arm) is a motor under 1 kHz PD: the sheet follows the
+        # pose the joints reach, so a commanded move takes the time the motors need.
+        self.rig = rig_preset(preset, self.spec)
+        self.drive = TwoHandDrive(self.rig, self.grip.column_m) if two else OneHandDrive(self.rig)
+        self.reached = self.drive.pose()
+        self._held_q = self._targets(self.reached)  # where the held particles are now
+        self.pose_log: list[tuple[float, dict, dict]] = []  # (t s, commanded pose, reached pose)
         self.trigger_times: dict[str, float] = {}
         self._shapes: list[tuple[float, str]] = []
         self.frames_seen = 0
 
-    def _targets(self, t: float, arm_rad: float | None = None) -> np.ndarray:
-        """(P, 3) held-particle positions at time t; arm_rad: the arm servo's actual angle."""
-        a = self.runner.targets(t)
+    def _targets(self, reached: dict) -> np.ndarray:
+        """(P, 3) held-particle positions for the pose the hand's joints reached."""
         if isinstance(self.grip, TwoHandPads):
-            out = self.grip.targets(a.get("inward_m", 0.0), a.get("lift_m", 0.0), a.get("tilt_rad", 0.0))
+            out = self.grip.targets(reached["inward_m"], reached["lift_m"], reached["tilt_rad"])
         else:
-            pitch = a.get("pitch_rad", 0.0) if arm_rad is None else arm_rad
-            out = self.grip.targets(pitch, a.get("push_m", 0.0))
+            out = self.grip.targets(reached["pitch_rad"], reached["middle_m"], reached["corners_m"])
         # A grip offset: the sheet sits off-centre in the hand, so the hand (and its pivot) are
         # displaced along x relative to the sheet (and the camera, fixed to the world).
         out[:, 0] += self.config.grip_offset_m
         return out
+
+    @property
+    def arm_log(self) -> list[tuple[float, float, float]]:
+        """(t s, commanded, reached) arm pitch (rad) of a one-handed trial."""
+        return [(t, c.get("pitch_rad", 0.0), r["pitch_rad"]) for t, c, r in self.pose_log if "pitch_rad" in r]
 
     def _occluders(self, t: float) -> list[Occluder]:
         """A fingertip between the camera and one dot while the occlusion lasts."""
@@ -249,14 +260,11 @@ class Trial:
         state, model = self.state, self.model
         while not self.runner.done:
             t0 = state.time_s
-            before = after = None
-            if self.arm is not None:
-                command = self.runner.targets(t0 + dt).get("pitch_rad", 0.0)
-                speed = (command - self.runner.targets(t0).get("pitch_rad", 0.0)) / dt
-                before = float(self.arm.q[0])
-                after = float(self.arm.step(np.array([command]), dt, np.array([speed]))[0])
-                self.arm_log.append((t0 + dt, command, after))
-            a, b = self._targets(t0, before), self._targets(t0 + dt, after)
+            command = self.runner.targets(t0 + dt)
+            reached = self.drive.step(self.runner.targets(t0), command, dt)
+            self.pose_log.append((t0 + dt, command, reached))
+            a, b = self._held_q, self._targets(reached)
+            self.reached, self._held_q = reached, b
             keep = np.isin(self.grip.ids, self._held)
             control = GripControl(self.grip.ids[keep], Keyframes(np.array([t0, t0 + dt]), np.stack([a[keep], b[keep]])))
             step(model, state, state, control)
@@ -324,14 +332,6 @@ class Trial:
             wall_s=wall_s,
             frames=self.frames_seen,
         )
-
-
-def arm_servo() -> JointServo:
-    """The one-handed arm joint (figures: paperviz.hand.rig.ARM_FIGURES) under PD control."""
-    f = ARM_FIGURES
-    joints = JointSet(("arm",), np.array([f["inertia_kg_m2"]]), np.array([f["max_torque_nm"]]),
-                      np.array([f["max_speed_rad_s"]]), np.array([f["limits_rad"][0]]), np.array([f["limits_rad"][1]]))
-    return JointServo(joints, PDGains.tuned(joints.inertia_kg_m2, ARM_BANDWIDTH_RAD_S), np.zeros(1))
 
 
 def run_trial(config: TrialConfig) -> TrialResult:

@@ -51,8 +51,9 @@ def _direct(move_s):
 
 
 def test_skipping_the_staged_phases_creases_the_sheet(monkeypatch):
-    # From the sagging D straight to A's pose in one quick move (0.15 s).
-    monkeypatch.setitem(operations.OPERATIONS, "two-handed", _direct(0.15))
+    # From the sagging D straight to A's pose in one quick move (0.1 s; at 0.15 s the
+    # PD-driven hand's lag softens it enough that the sheet ends in B instead, uncreased).
+    monkeypatch.setitem(operations.OPERATIONS, "two-handed", _direct(0.1))
     r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
     assert not r.success and r.failure == "crease" and r.crease
     assert "A" not in r.shape_sequence
@@ -128,3 +129,21 @@ def test_the_arm_is_a_pd_motor_a_commanded_swing_takes_time_within_its_limits():
     assert np.abs(actual[after] - command[after]).max() > 0.02
     settled = (t >= bottom + 0.25) & (t <= bottom + 0.3)
     assert np.abs(actual[settled] - command[settled]).max() < 0.01
+
+
+def test_two_handed_pads_follow_the_pd_driven_hand_not_the_command():
+    from paperviz.trial import Trial
+
+    trial = Trial(TrialConfig("two-handed", "open-loop", "A4"))
+    r = trial.run()
+    assert r.success, r.to_dict()
+    t = np.array([p[0] for p in trial.pose_log])
+    command = np.array([p[1].get("tilt_rad", 0.0) for p in trial.pose_log])
+    reached = np.array([p[2]["tilt_rad"][0] for p in trial.pose_log])
+    # align-up flips the tilt by 0.6 rad in 50 ms: the fingers lag it, then settle on it.
+    flip = t[np.argmax(command > 0.0)]
+    during = (t >= flip) & (t <= flip + 0.05)
+    assert np.abs(command[during] - reached[during]).max() > 0.02
+    assert np.abs(command[-100:] - reached[-100:]).max() < 1e-3
+    names = trial.drive.joint_names
+    assert "left-inner/0" in names and "right-wrist/x" in names and len(trial.drive.q) == len(names)

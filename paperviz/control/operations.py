@@ -20,7 +20,7 @@ from paperviz.errors import InvalidParameter
 from paperviz.paper.spec import PaperSpec
 
 REFERENCE_WIDTH_M = 0.18  # the sheet the moves were tuned on
-PUSH_PER_WIDTH = 0.135  # middle-finger push per metre of gripped edge (4 cm on A4's long edge)
+PUSH_PER_WIDTH = 0.13  # push per metre of gripped edge (3.9 cm on A4's long edge: 2 cm stroke each way)
 
 
 def two_handed(spec: PaperSpec) -> Program:
@@ -33,9 +33,9 @@ def two_handed(spec: PaperSpec) -> Program:
             Phase("grasp", {}, Exit.after(0.5)),
             Phase("align-down", {"tilt_rad": -0.4, "inward_m": 0.02 * k}, Exit.after(0.5), ramp_s=0.5),
             Phase("push", {"inward_m": 0.03 * k}, Exit.after(0.3), ramp_s=0.3),
-            # Pull slowly enough that the switch has a window: on A4, switching from 6 ms before
-            # to the instant α goes straight gives A; 4 ms late already fails.
-            Phase("pull", {"inward_m": 0.0, "tilt_rad": -0.2}, Exit.on_straight("alpha", timeout_s=0.6, fallback_s=0.255),
+            # Pull slowly enough that the switch has a window of a few ms; the PD-driven hand
+            # answers late, so the trigger fires ahead of the straight edge (trial.TRIGGER_LEAD_S).
+            Phase("pull", {"inward_m": 0.0, "tilt_rad": -0.2}, Exit.on_straight("alpha", timeout_s=0.6, fallback_s=0.245),
                   ramp_s=0.25),
             Phase("align-up", {"tilt_rad": 0.4, "inward_m": 0.01 * k}, Exit.after(0.05), ramp_s=0.05),
             Phase("push-up", {"inward_m": 0.03 * k}, Exit.after(0.3), ramp_s=0.3),

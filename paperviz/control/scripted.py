@@ -156,14 +156,21 @@ class TwoHandPads:
         pivots = (q0[model.index(0, ny // 2)] * [1, 0, 1], q0[model.index(nx - 1, ny // 2)] * [1, 0, 1])
         return cls(model, np.array(left + right, dtype=np.int32), len(left), pivots)
 
-    def targets(self, inward_m: float, lift_m: float, tilt_rad: float) -> np.ndarray:
-        """(P, 3) positions of the held particles for a pose (left hand; the right mirrors it)."""
+    def targets(self, inward_m, lift_m, tilt_rad) -> np.ndarray:
+        """(P, 3) positions of the held particles for a pose: each value a number (the left
+        hand's; the right mirrors it) or a (left, right) pair."""
+        inward, lift, tilt = (np.broadcast_to(np.asarray(v, dtype=np.float64), (2,)) for v in (inward_m, lift_m, tilt_rad))
         q0 = self.model.particle_q_rest[self.ids]
         piv_l, piv_r = self.pivots
         # Left pad: rotating by −tilt about y raises the inner column for a positive tilt.
-        lp = (q0[: self.n_left] - piv_l) @ _rot_y(-tilt_rad).T + piv_l + [inward_m, 0.0, lift_m]
-        rp = (q0[self.n_left:] - piv_r) @ _rot_y(tilt_rad).T + piv_r + [-inward_m, 0.0, lift_m]
+        lp = (q0[: self.n_left] - piv_l) @ _rot_y(-tilt[0]).T + piv_l + [inward[0], 0.0, lift[0]]
+        rp = (q0[self.n_left:] - piv_r) @ _rot_y(tilt[1]).T + piv_r + [-inward[1], 0.0, lift[1]]
         return np.concatenate([lp, rp])
+
+    @property
+    def column_m(self) -> float:
+        """Distance between the pads' outer and inner control columns (m)."""
+        return float(self.model.spec.spacing_x_m)
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,9 +192,11 @@ class OneHandFingers:
         pivot = np.array([0.0, model.particle_q_rest[0, 1] - arm_radius_m, 0.0])
         return cls(model, ids, middle, pivot)
 
-    def targets(self, pitch_rad: float, push_m: float) -> np.ndarray:
-        """(P, 3) positions of the held particles for an arm pitch and a middle-finger push."""
-        p = self.model.particle_q_rest[self.ids] + np.where(self.middle[:, None], [0.0, 0.0, push_m], 0.0)
+    def targets(self, pitch_rad: float, push_m: float, corners_m: float = 0.0) -> np.ndarray:
+        """(P, 3) positions of the held particles for an arm pitch, the middle finger raised by
+        push_m and the corner fingers lowered by corners_m (in the hand's frame)."""
+        dz = np.where(self.middle, push_m, -corners_m)
+        p = self.model.particle_q_rest[self.ids] + dz[:, None] * [0.0, 0.0, 1.0]
         return (p - self.pivot) @ _rot_x(pitch_rad).T + self.pivot
 
 

@@ -290,7 +290,14 @@ def solve_ik(spec: FingerSpec, target: np.ndarray, elbow: int = 1, hand: Pose | 
         raise InvalidParameter(
             "target", shown, f"in the plane of finger {spec.name!r} (it is {off * 1e3:.3f} mm off it)"
         )
-    u, v = float(local @ f), float(local[2])
+    return planar_ik(spec, float(local @ f), float(local[2]), elbow, shown)
+
+
+def planar_ik(spec: FingerSpec, u: float, v: float, elbow: int = 1, shown: object = None) -> np.ndarray:
+    """(2,) joint angles (rad) putting the fingertip u m along `forward` and v m above joint 0
+    (the finger's own plane, hand at home): solve_ik without the frame change, for a servo
+    loop that already works in the plane. Raises InvalidParameter as solve_ik does."""
+    shown = (round(u, 6), round(v, 6)) if shown is None else shown
     r = math.hypot(u, v)
     l1, l2 = spec.link_lengths_m
     r_min, r_max = spec.reach_m

@@ -46,6 +46,13 @@ ROLES = ("pinch", "push")
 # so the base sits 50 mm behind and 35 mm above the pad, with room to move both ways.
 HOME_FROM_ABOVE = (-math.pi / 3, math.pi / 3)
 HOME_FROM_BELOW = (math.pi / 3, -math.pi / 3)
+# The one-handed fingers fold further (link 1 at 85°, link 2 level: the pad 33.6 mm ahead of
+# and 39.8 mm off joint 0, 52 mm from it) so each keeps a 20 mm stroke along the pad normal
+# within reach (68.6 mm of 70): the push bends the edge by raising the middle finger 20 mm
+# and lowering the corners 20 mm.
+ONE_HAND_PINCH_HOME = (-1.48, 1.48)
+ONE_HAND_PUSH_HOME = (1.48, -1.48)
+ONE_HAND_STROKE_M = 0.020
 
 ARM_RADIUS_M = 0.25  # as the scripted one-handed scenario: pivot 0.25 m behind the grip
 
@@ -448,9 +455,9 @@ def _one_handed(spec: PaperSpec) -> Rig:
     forward = (0.0, 1.0, 0.0)
     x_corner = 0.5 * w - 0.5 * pad.width_m
     plan = (
-        ("first", -x_corner, y_pinch, "pinch", HOME_FROM_ABOVE, -1),
-        ("middle", x_mid, y_mid, "push", HOME_FROM_BELOW, 1),
-        ("third", x_corner, y_pinch, "pinch", HOME_FROM_ABOVE, -1),
+        ("first", -x_corner, y_pinch, "pinch", ONE_HAND_PINCH_HOME, -1),
+        ("middle", x_mid, y_mid, "push", ONE_HAND_PUSH_HOME, 1),
+        ("third", x_corner, y_pinch, "pinch", ONE_HAND_PINCH_HOME, -1),
     )
     fingers = tuple(_finger_at(n, (x, y, 0.0), forward, home, side) for n, x, y, _, home, side in plan)
     arm = ArmSpec(

@@ -31,12 +31,17 @@ class TriggerSettings:
     refractory_s : float
         Seconds after a firing during which the trigger does not re-arm, so it cannot
         fire again within this time.
+    lead_s : float
+        Latency compensation: also fire when the bend, extrapolated linearly from the last
+        two measured frames, would be straight within this many seconds (a hand that takes
+        a few ms to respond is told that much early). 0 (default) fires on the frame only.
     """
 
     arm_bend: float = 0.12
     straight_bend: float = 0.02
     debounce_frames: int = 2
     refractory_s: float = 0.010
+    lead_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.straight_bend < self.arm_bend and math.isfinite(self.arm_bend)):
@@ -47,6 +52,8 @@ class TriggerSettings:
             raise InvalidParameter("debounce_frames", self.debounce_frames, "an integer >= 1")
         if not (self.refractory_s >= 0.0 and math.isfinite(self.refractory_s)):
             raise InvalidParameter("refractory_s", self.refractory_s, "a finite duration >= 0 s")
+        if not (0.0 <= self.lead_s <= 0.1 and math.isfinite(self.lead_s)):
+            raise InvalidParameter("lead_s", self.lead_s, "a lead from 0 to 0.1 s")
 
 
 @dataclass(frozen=True)
@@ -62,9 +69,10 @@ class TriggerEvent:
         (frames without a measurement count too).
     from_sign : int
         +1 or −1: the sign of the bend the edge was armed with.
-    reason : "straight" or "sign-change"
-        |bend| fell below ``straight_bend``, or the bend jumped across zero between two
-        measured frames without a straight frame in between.
+    reason : "straight", "sign-change" or "predicted"
+        |bend| fell below ``straight_bend``, the bend jumped across zero between two
+        measured frames without a straight frame in between, or (with ``lead_s``) the
+        bend's trend reaches straight within the lead.
     bend : float
         The bend of the firing frame.
     """
@@ -72,7 +80,7 @@ class TriggerEvent:
     time_s: float
     frame: int
     from_sign: int
-    reason: Literal["straight", "sign-change"]
+    reason: Literal["straight", "sign-change", "predicted"]
     bend: float
 
 
@@ -105,6 +113,7 @@ class StraightnessTrigger:
         self._frame = -1
         self._last_time = -math.inf
         self._quiet_until = -math.inf
+        self._previous: tuple[float, float] | None = None  # (time, bend) of the last measured frame
 
     def update(self, time_s: float, bend: float | None) -> TriggerEvent | None:
         """Feed one frame; return the event if the trigger fires on it.
@@ -139,7 +148,15 @@ class StraightnessTrigger:
                 return self._fire(time_s, bend, "straight")
             if bend * self._armed < 0.0:
                 return self._fire(time_s, bend, "sign-change")
+            if s.lead_s > 0.0 and self._previous is not None:
+                t_prev, b_prev = self._previous
+                rate = (abs(b_prev) - abs(bend)) / max(time_s - t_prev, 1e-9)  # |bend| falling per s
+                self._previous = (time_s, bend)
+                if rate > 0.0 and abs(bend) - rate * s.lead_s < s.straight_bend:
+                    return self._fire(time_s, bend, "predicted")
+            self._previous = (time_s, bend)
             return None
+        self._previous = (time_s, bend)
         if time_s < self._quiet_until or abs(bend) < s.arm_bend:
             self._candidate_frames = 0
             return None
@@ -152,7 +169,7 @@ class StraightnessTrigger:
             self._armed = sign
         return None
 
-    def _fire(self, time_s: float, bend: float, reason: Literal["straight", "sign-change"]) -> TriggerEvent:
+    def _fire(self, time_s: float, bend: float, reason: Literal["straight", "sign-change", "predicted"]) -> TriggerEvent:
         event = TriggerEvent(time_s=time_s, frame=self._frame, from_sign=self._armed, reason=reason, bend=bend)
         self._armed = 0
         self._candidate = 0

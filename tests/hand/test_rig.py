@@ -122,7 +122,7 @@ def test_the_rig_servo_moves_every_joint_in_realistic_time():
     rig = rig_preset("one-handed")
     servo = rig.servo()
     np.testing.assert_allclose(servo.q, rig.home())
-    target = rig.home() + 0.3
+    target = rig.home() + np.where(rig.home() > 0, -0.3, 0.3)  # 0.3 rad toward the middle of the range
     for _ in range(50):
         servo.step(target)
     assert np.all(np.abs(servo.q - rig.home()) > 0.1)  # all moving

@@ -123,6 +123,24 @@ def test_armed_sign_and_reset():
     assert trigger.update(0.0, 0.0) is None  # disarmed after reset, and time may restart
 
 
+def test_a_lead_fires_that_much_before_a_steadily_straightening_edge_is_straight():
+    # A bend falling linearly from 0.5 to 0 over 0.1 s reaches straight (0.02) at 96 ms.
+    t = np.arange(100) / FPS
+    bend = np.maximum(0.5 - 5.0 * t, -0.2)
+    (on_time,) = run(StraightnessTrigger(), t, bend)
+    (early,) = run(StraightnessTrigger(TriggerSettings(lead_s=0.008)), t, bend)
+    assert on_time.reason == "straight" and early.reason == "predicted"
+    assert on_time.time_s - early.time_s == pytest.approx(0.008, abs=1 / FPS)
+    assert early.bend > 0.02  # it fired on a still-curved frame
+
+
+def test_a_lead_never_fires_on_an_edge_that_holds_its_curvature():
+    rng = np.random.default_rng(3)
+    t = np.arange(1000) / FPS
+    held = 0.3 + rng.normal(0.0, 0.002, t.shape)  # curved, steady, a little noise
+    assert run(StraightnessTrigger(TriggerSettings(lead_s=0.008)), t, held) == []
+
+
 def test_time_going_backwards_is_refused():
     trigger = StraightnessTrigger()
     trigger.update(1.0, 0.3)
@@ -140,6 +158,9 @@ def test_time_going_backwards_is_refused():
         {"debounce_frames": 0},
         {"refractory_s": -1.0},
         {"arm_bend": math.inf},
+        {"lead_s": -0.001},
+        {"lead_s": 0.5},
+        {"lead_s": math.nan},
     ],
 )
 def test_bad_settings_raise_invalid_parameter(kwargs):

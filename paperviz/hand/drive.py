@@ -1,0 +1,204 @@
+"""The hand's actuators driving a trial: commanded pose → IK → 1 kHz PD servos → actual pose.
+
+An operation commands a pose in a few numbers (two hands: how far each hand has moved
+inward, lifted and tilted its pads; one hand: the arm's pitch and the middle finger's push).
+A drive turns that command into joint set-points (inverse kinematics of the rig's fingers),
+steps every joint's PD servo with its torque and speed limits, and reads the pose the joints
+actually reached back off the forward kinematics. The trial moves the held particles by that
+actual pose, so a commanded move takes the time the motors need and a fast one lags.
+
+Two hands (`TwoHandDrive`, rig `two-handed`): each hand rides on a wrist carriage with two
+prismatic axes (inward x, lift z) that does the gross moves; on each side the outer finger
+holds its pad where it is and the inner finger, a grid column in, rises or sinks to tilt the
+pads (the two control points on a side choose the bend direction).
+
+One hand (`OneHandDrive`, rig `one-handed`): the arm joint swings the hand; the push bends
+the edge by raising the middle finger half the commanded push and lowering the two corner
+fingers (synchronised) the other half, each within its 20 mm stroke.
+
+Figures: docs/hand.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from paperviz.errors import InvalidParameter
+from paperviz.hand.finger import fingertip_home, planar_ik
+from paperviz.hand.pd import ARM_BANDWIDTH_RAD_S, JointServo, JointSet, PDGains
+from paperviz.hand.rig import ONE_HAND_STROKE_M, Rig
+
+# A wrist carriage carrying one hand: ≈ 1.5 kg moving, 40 N per axis, 0.5 m/s, ±80 mm travel.
+WRIST_FIGURES = dict(mass_kg=1.5, max_force_n=40.0, max_speed_m_s=0.5, travel_m=0.08)
+WRIST_BANDWIDTH_RAD_S = ARM_BANDWIDTH_RAD_S
+
+
+def wrist_joints(sides: tuple[str, ...]) -> JointSet:
+    """Two prismatic axes (x inward, z lift) per side; units m, kg, N (JointSet's rad, kg·m²
+    and N·m read as m, kg and N for a prismatic joint)."""
+    f = WRIST_FIGURES
+    names = tuple(f"{s}-wrist/{axis}" for s in sides for axis in ("x", "z"))
+    n = len(names)
+    return JointSet(names, np.full(n, f["mass_kg"]), np.full(n, f["max_force_n"]), np.full(n, f["max_speed_m_s"]),
+                    np.full(n, -f["travel_m"]), np.full(n, f["travel_m"]))
+
+
+class _FingerServos:
+    """Every finger of a rig under PD, driven to pad-position targets through IK."""
+
+    def __init__(self, rig: Rig) -> None:
+        self.rig = rig
+        self.servo = rig.servo()
+        self.home_tips = np.array([fingertip_home(f, q) for f, q in zip(rig.fingers, rig.home_q)])
+        # Each finger's home pad position in its own plane (along forward, above joint 0) and
+        # its elbow: the IK of a servo loop that runs 1000 times a second stays in the plane.
+        self._forward = np.array([f.forward for f in rig.fingers])
+        local = self.home_tips - np.array([f.base for f in rig.fingers])
+        self._home_uv = np.stack([np.einsum("ij,ij->i", local, self._forward), local[:, 2]], axis=1)
+        self._elbow = [1 if q[1] >= 0 else -1 for q in rig.home_q]
+
+    def joint_targets(self, offsets: np.ndarray, arm_rad: float | None) -> np.ndarray:
+        """(J,) set-points putting each pad at home + offsets (F, 3) (in its finger's plane,
+        in the hand's frame)."""
+        q = self.rig.home()
+        for i, spec in enumerate(self.rig.fingers):
+            if np.any(offsets[i]):
+                u, v = self._home_uv[i] + (float(offsets[i] @ self._forward[i]), float(offsets[i, 2]))
+                q[self.rig.finger_slice(i)] = planar_ik(spec, u, v, self._elbow[i])
+        if arm_rad is not None:
+            q[-1] = arm_rad
+        return q
+
+    def step(self, target: np.ndarray, target_next: np.ndarray, dt: float) -> None:
+        """Step toward target_next with the set-points' speed as feed-forward."""
+        self.servo.step(target_next, dt, (target_next - target) / dt)
+
+    def tip_offsets(self) -> np.ndarray:
+        """(F, 3) pad offsets from home in the hand's frame, at the joints' angles now."""
+        q = self.servo.q
+        tips = np.array([fingertip_home(f, q[self.rig.finger_slice(i)]) for i, f in enumerate(self.rig.fingers)])
+        return tips - self.home_tips
+
+
+class OneHandDrive:
+    """Arm + three fingers of the one-handed rig. step() takes commands {pitch_rad, push_m}
+    and returns the reached pose {pitch_rad, middle_m, corners_m} (middle finger up, corner
+    fingers down, along the hand's z)."""
+
+    def __init__(self, rig: Rig) -> None:
+        if rig.arm is None or rig.roles.count("push") != 1:
+            raise InvalidParameter("rig", rig.name, "a one-handed rig: an arm and one pushing finger")
+        self.fingers = _FingerServos(rig)
+        self.middle = rig.roles.index("push")
+        self.corners = [i for i, r in enumerate(rig.roles) if r == "pinch"]
+        self._last: tuple[dict, np.ndarray] | None = None  # the last command and its set-points
+
+    @property
+    def servo(self) -> JointServo:
+        return self.fingers.servo
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.fingers.rig.joint_names
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.servo.q.copy()
+
+    def _offsets(self, push_m: float) -> np.ndarray:
+        half = 0.5 * push_m
+        if abs(half) > ONE_HAND_STROKE_M + 1e-9:
+            raise InvalidParameter("push_m", push_m, f"a push within the fingers' stroke, |push| ≤ {2 * ONE_HAND_STROKE_M} m")
+        off = np.zeros((len(self.fingers.rig.fingers), 3))
+        off[self.middle, 2] = half
+        off[self.corners, 2] = -half
+        return off
+
+    def _joint_targets(self, command: dict[str, float]) -> np.ndarray:
+        return self.fingers.joint_targets(self._offsets(command.get("push_m", 0.0)), command.get("pitch_rad", 0.0))
+
+    def step(self, command: dict[str, float], command_next: dict[str, float], dt: float) -> dict[str, float]:
+        """Advance dt (s) from the set-points of command to those of command_next."""
+        a = self._last[1] if self._last is not None and self._last[0] == command else self._joint_targets(command)
+        b = a if command_next == command else self._joint_targets(command_next)
+        self._last = (dict(command_next), b)
+        self.fingers.step(a, b, dt)
+        return self.pose()
+
+    def pose(self) -> dict[str, float]:
+        """The pose the joints are at now."""
+        off = self.fingers.tip_offsets()
+        return {
+            "pitch_rad": float(self.servo.q[-1]),
+            "middle_m": float(off[self.middle, 2]),
+            "corners_m": float(-off[self.corners, 2].mean()),
+        }
+
+
+class TwoHandDrive:
+    """Two wrist carriages + four fingers of the symmetric two-handed rig. step() takes
+    commands {inward_m, lift_m, tilt_rad} (the left hand's; the right mirrors it) and returns
+    the reached pose of each hand: {inward_m, lift_m, tilt_rad} as (left, right) pairs.
+
+    column_m: the distance between the outer and inner control columns (the tilt's lever)."""
+
+    def __init__(self, rig: Rig, column_m: float) -> None:
+        names = rig.finger_names
+        try:
+            self.outer = [names.index("left-outer"), names.index("right-outer")]
+            self.inner = [names.index("left-inner"), names.index("right-inner")]
+        except ValueError:
+            raise InvalidParameter("rig", rig.name, "the symmetric two-handed rig (left/right outer and inner fingers)") from None
+        if not column_m > 0:
+            raise InvalidParameter("column_m", column_m, "a column spacing > 0 m")
+        self.fingers = _FingerServos(rig)
+        self.column_m = float(column_m)
+        joints = wrist_joints(("left", "right"))
+        self.wrist = JointServo(joints, PDGains.tuned(joints.inertia_kg_m2, WRIST_BANDWIDTH_RAD_S))
+        self.inward = np.array([1.0, -1.0])  # +x is inward for the left hand, −x for the right
+        self._last: tuple[dict, tuple[np.ndarray, np.ndarray]] | None = None
+
+    @property
+    def servo(self) -> JointServo:
+        return self.fingers.servo
+
+    def _targets(self, command: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        inward, lift, tilt = (command.get(k, 0.0) for k in ("inward_m", "lift_m", "tilt_rad"))
+        wrist = np.array([inward, lift, -inward, lift])
+        off = np.zeros((len(self.fingers.rig.fingers), 3))
+        # Tilting the pads about the outer column swings the inner one up by s·sin(tilt) and
+        # out by s·(1 − cos(tilt)).
+        s = self.column_m
+        for side, i in enumerate(self.inner):
+            off[i] = [-self.inward[side] * s * (1.0 - math.cos(tilt)), 0.0, s * math.sin(tilt)]
+        return wrist, self.fingers.joint_targets(off, None)
+
+    def step(self, command: dict[str, float], command_next: dict[str, float], dt: float) -> dict[str, np.ndarray]:
+        """Advance dt (s) from the set-points of command to those of command_next."""
+        wa, fa = self._last[1] if self._last is not None and self._last[0] == command else self._targets(command)
+        wb, fb = (wa, fa) if command_next == command else self._targets(command_next)
+        self._last = (dict(command_next), (wb, fb))
+        self.wrist.step(wb, dt, (wb - wa) / dt)
+        self.fingers.step(fa, fb, dt)
+        return self.pose()
+
+    def pose(self) -> dict[str, np.ndarray]:
+        """The pose the joints are at now."""
+        w = self.wrist.q
+        off = self.fingers.tip_offsets()
+        outer, inner = off[self.outer], off[self.inner]
+        rel = inner - outer
+        inward = self.inward * (w[[0, 2]] + outer[:, 0])
+        lift = w[[1, 3]] + outer[:, 2]
+        tilt = np.arctan2(rel[:, 2], self.column_m + self.inward * rel[:, 0])
+        return {"inward_m": inward, "lift_m": lift, "tilt_rad": tilt}
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.fingers.rig.joint_names + self.wrist.joints.names
+
+    @property
+    def q(self) -> np.ndarray:
+        return np.concatenate([self.servo.q, self.wrist.q])
