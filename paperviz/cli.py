@@ -14,7 +14,7 @@ console = Console()
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: validate, demo, run, experiment."""
+    """Subcommands: validate, demo, run, inspect, convert, experiment."""
 
 
 @app.command()
@@ -83,6 +83,7 @@ def run(
     paper: str = typer.Option("A4", help="paper-sim, A4, A5, B5 or Letter"),
     seed: int = typer.Option(0, help="Seed of the trial's randomness."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as one JSON object."),
+    record: str = typer.Option(None, "--record", help="Write the trial's log (MCAP) to this path."),
 ) -> None:
     """Run one trial: the sheet, the hand, the camera and the controller, closed loop."""
     from paperviz.errors import PaperVizError
@@ -91,7 +92,7 @@ def run(
     try:
         config = TrialConfig(scenario=scenario, trigger=trigger, paper=paper, seed=seed)  # type: ignore[arg-type]
         with console.status(f"running a {scenario} trial ({trigger})…", spinner="dots") if not as_json else _nothing():
-            result = run_trial(config)
+            result = run_trial(config, record)
     except PaperVizError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(2) from None
@@ -105,6 +106,64 @@ def run(
         console.print(f"  {s.time_s:6.3f} s  end of {s.phase:<11} ({s.reason})")
     console.print(f"crease: {'yes' if result.crease else 'no'}   slip: {'yes' if result.slip else 'no'}   "
                   f"{result.sim_s:.2f} s simulated in {result.wall_s:.2f} s ({result.rtf:.2f}× real time)")
+    if record:
+        console.print(f"log: {record}")
+
+
+RECOVERED_EXIT = 3  # `inspect`: a damaged file of which a part could be read
+
+
+@app.command()
+def inspect(
+    file: str = typer.Argument(..., help="A paperviz log or any MCAP file (a ROS 2 bag too)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
+) -> None:
+    """Summarise a log without reading its messages: topics, counts, duration, metadata.
+
+    Exit codes: 0 a sound file; 1 unreadable (one `error:` line); 3 damaged or unfinished
+    but partly recovered (the summary of what was read, and what was lost)."""
+    from rich.text import Text
+
+    from paperviz.errors import PaperVizError
+    from paperviz.log.reader import LogReader
+
+    try:
+        summary = LogReader(file).summary()
+    except PaperVizError as err:
+        typer.echo("error: " + " ".join(str(err).split()), err=True)
+        raise typer.Exit(1) from None
+    if as_json:
+        typer.echo(json.dumps(summary.to_dict()))
+        if summary.recovered:
+            raise typer.Exit(RECOVERED_EXIT)
+        return
+    kind = f"profile {summary.profile}" if summary.profile else "paperviz log" if "source" in summary.metadata \
+        else "plain MCAP"
+    table = Table(title=f"{summary.path} ({kind}, {'indexed' if summary.indexed else 'no index'})")
+    for col, justify in (("topic", "left"), ("schema", "left"), ("messages", "right")):
+        table.add_column(col, justify=justify)
+    for t in summary.topics:
+        table.add_row(t.name, t.schema or "-", str(t.messages))
+    console.print(table)
+    console.print(f"{summary.messages} messages over {summary.duration_s:.3f} s "
+                  f"({summary.start_ns / 1e9:.3f} s to {summary.end_ns / 1e9:.3f} s)")
+    if summary.metadata:
+        console.print("metadata:")
+        for key, value in summary.metadata.items():
+            try:  # nested values (the trial's config) are JSON: shown compactly
+                parsed = json.loads(value)
+                if isinstance(parsed, (dict, list)):
+                    value = json.dumps(parsed, separators=(",", ":"))
+            except ValueError:
+                pass
+            lines = value.splitlines() or [""]
+            more = f" … ({len(lines)} lines; --json has them all)" if len(lines) > 1 else ""
+            console.print(Text(f"  {key}: {lines[0]}{more}"), soft_wrap=True)
+    if summary.recovered or not summary.indexed:
+        text = f"damaged or unfinished: {summary.note}" if summary.recovered else summary.note
+        console.print(Text(text, style="yellow"), soft_wrap=True)
+    if summary.recovered:
+        raise typer.Exit(RECOVERED_EXIT)
 
 
 @app.command()
@@ -145,6 +204,48 @@ def experiment(
     console.print("seed paper, 30 real trials: 90 % with vision, 63.3 % with fixed timing")
     if plot_path:
         console.print(f"chart: {plot_path}")
+
+
+@app.command()
+def convert(
+    bag: str = typer.Argument(..., help="A rosbag2 MCAP file (profile ros2, CDR messages)."),
+    out: str = typer.Argument(..., help="The paperviz log to write (.mcap)."),
+    joints_topic: str = typer.Option(None, "--joints-topic", help="Bag topic of sensor_msgs/msg/JointState "
+                                     "(default: the one topic of that type)."),
+    image_topic: str = typer.Option(None, "--image-topic", help="Bag topic of sensor_msgs/msg/CompressedImage or "
+                                    "Image (default: the one topic of those types)."),
+    scenario: str = typer.Option(None, help="two-handed or one-handed: calibrate the camera as that trial would "
+                                 "and add curvature from the frames (default: no curvature)."),
+    paper: str = typer.Option("A4", help="Paper preset for the calibration: paper-sim, A4, A5, B5 or Letter."),
+    skip_undecodable: bool = typer.Option(False, "--skip-undecodable", help="Import even when other topics of "
+                                          "the bag cannot be decoded."),
+) -> None:
+    """Import a ROS 2 bag: joint states and camera frames (and curvature seen in them) as a paperviz log."""
+    from rich.progress import Progress
+
+    from paperviz.errors import PaperVizError  # LogError, BagImportError, InvalidParameter, …
+    from paperviz.log.ros2 import ImportOptions, VisionSetup, import_bag
+
+    try:
+        options = ImportOptions(joints_topic=joints_topic, image_topic=image_topic,
+                                vision=VisionSetup(scenario, paper) if scenario else None,
+                                skip_undecodable=skip_undecodable)
+        if console.is_terminal:
+            with Progress(console=console, transient=True) as bar:
+                task = bar.add_task("converting", total=None)
+                report = import_bag(bag, out, options,
+                                    progress=lambda done, total: bar.update(task, completed=done, total=total))
+        else:
+            report = import_bag(bag, out, options)
+    except PaperVizError as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+    counts = ", ".join(f"{topic} {n}" for topic, n in report.counts.items() if n or topic != "/vision/curvature")
+    curvature = "curvature added" if report.curvature == "added" else (
+        "no curvature: give --scenario and --paper to calibrate" if report.curvature == "no-calibration" else
+        "no frames, no curvature")
+    typer.echo(f"{report.out}: {counts} from {report.bag.name} ({report.duration_ns / 1e9:.2f} s, "
+               f"{len(report.skipped)} bag topics not imported; {curvature})")
 
 
 class _nothing:

@@ -11,8 +11,9 @@ state as it goes (the web demo streams it); `Trial.run()` returns the result.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field, replace
-from typing import Iterator, Literal
+from pathlib import Path
+from dataclasses import asdict, dataclass, replace
+from typing import TYPE_CHECKING, Iterator, Literal
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from paperviz.vision.markers import MARKER_PRESETS, marker_points
 from paperviz.vision.pipeline import VisionPipeline, VisionResult, calibrate
 from paperviz.vision.render import FrameRenderer, Occluder, RenderOptions
 from paperviz.vision.trigger import StraightnessTrigger, TriggerSettings
+
+if TYPE_CHECKING:
+    from paperviz.log.recorder import RecordOptions
 
 Scenario = Literal["two-handed", "one-handed"]
 SUCCESS_HOLD_S = 0.5  # shape A must last this long at the end
@@ -213,7 +217,7 @@ class Trial:
         """(t s, commanded, reached) arm pitch (rad) of a one-handed trial."""
         return [(t, c.get("pitch_rad", 0.0), r["pitch_rad"]) for t, c, r in self.pose_log if "pitch_rad" in r]
 
-    def _occluders(self, t: float) -> list[Occluder]:
+    def occluders(self, t: float) -> list[Occluder]:
         """A fingertip between the camera and one dot while the occlusion lasts."""
         occ = self.config.occlusion
         if occ is None or not occ[0] <= t < occ[0] + occ[1]:
@@ -254,7 +258,8 @@ class Trial:
         return state.particle_q.copy()
 
     def frames(self, keep_frames: bool = False) -> Iterator[TrialFrame]:
-        """Run the trial, yielding at every camera frame."""
+        """Run the trial, yielding at every camera frame; the frame's pixels come with it
+        whenever vision rendered them (keep_frames: render them in open-loop mode too)."""
         dt = self.spec.dt_s
         frame_every = max(1, int(round(1.0 / (self.config.fps * dt))))
         state, model = self.state, self.model
@@ -277,7 +282,7 @@ class Trial:
             vision = frame = None
             if state.step % frame_every == 0:
                 if self.config.trigger != "open-loop" or keep_frames:
-                    frame = self.renderer.render(state.particle_q, self._occluders(state.time_s))
+                    frame = self.renderer.render(state.particle_q, self.occluders(state.time_s))
                     vision = self.pipeline.process(frame, state.time_s)
                     self.frames_seen += 1
                 if self.config.trigger == "vision" and vision is not None:
@@ -292,18 +297,32 @@ class Trial:
                 self.trigger_times[switch.phase] = switch.time_s
             if state.step % frame_every == 0:
                 yield TrialFrame(state.time_s, phase.name if phase else "done", state.particle_q,
-                                 vision, shape, frame if keep_frames else None)
+                                 vision, shape, frame)
 
-    def run(self) -> TrialResult:
+    def run(self, record: str | Path | None = None, record_options: "RecordOptions | None" = None) -> TrialResult:
+        """Run to the end; record: write the trial's log (MCAP) there as it runs."""
+        recorder = None
+        if record is not None:
+            from paperviz.log.recorder import RecordOptions, TrialRecorder
+
+            recorder = TrialRecorder(self, record, record_options or RecordOptions())
         wall0 = time.perf_counter()
         failure = None
         try:
-            for _ in self.frames():
-                pass
+            for frame in self.frames():
+                if recorder is not None:
+                    recorder.frame(frame)
         except SimulationDiverged:
             failure = "diverged"
+        except BaseException:
+            if recorder is not None:
+                recorder.abandon()  # the .partial file keeps what was recorded
+            raise
         wall = time.perf_counter() - wall0
-        return self._result(failure, wall)
+        result = self._result(failure, wall)
+        if recorder is not None:
+            recorder.finish(result)
+        return result
 
     def _result(self, failure: str | None, wall_s: float) -> TrialResult:
         changes = shape_changes(self._shapes)
@@ -334,5 +353,5 @@ class Trial:
         )
 
 
-def run_trial(config: TrialConfig) -> TrialResult:
-    return Trial(config).run()
+def run_trial(config: TrialConfig, record: str | Path | None = None) -> TrialResult:
+    return Trial(config).run(record)

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from paperviz.errors import InvalidParameter
-from paperviz.hand.finger import fingertip_home, planar_ik
+from paperviz.hand.finger import Pose, fingertip_home, planar_ik
 from paperviz.hand.pd import ARM_BANDWIDTH_RAD_S, JointServo, JointSet, PDGains
 from paperviz.hand.rig import ONE_HAND_STROKE_M, Rig
 
@@ -51,6 +51,7 @@ class _FingerServos:
     def __init__(self, rig: Rig) -> None:
         self.rig = rig
         self.servo = rig.servo()
+        self.joint_names = self.servo.joints.names
         self.home_tips = np.array([fingertip_home(f, q) for f, q in zip(rig.fingers, rig.home_q)])
         # Each finger's home pad position in its own plane (along forward, above joint 0) and
         # its elbow: the IK of a servo loop that runs 1000 times a second stays in the plane.
@@ -101,11 +102,24 @@ class OneHandDrive:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return self.fingers.rig.joint_names
+        return self.fingers.joint_names
 
     @property
     def q(self) -> np.ndarray:
         return self.servo.q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.servo.qd.copy()
+
+    @property
+    def effort(self) -> np.ndarray:
+        return self.servo.torque_nm.copy()
+
+    def pad_poses(self) -> dict[str, Pose]:
+        """World frame of every finger's pad (the arm's swing included)."""
+        rig = self.fingers.rig
+        return dict(zip(rig.finger_names, rig.pad_poses(self.servo.q)))
 
     def _offsets(self, push_m: float) -> np.ndarray:
         half = 0.5 * push_m
@@ -197,8 +211,26 @@ class TwoHandDrive:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return self.fingers.rig.joint_names + self.wrist.joints.names
+        return self.fingers.joint_names + self.wrist.joints.names
 
     @property
     def q(self) -> np.ndarray:
         return np.concatenate([self.servo.q, self.wrist.q])
+
+    @property
+    def qd(self) -> np.ndarray:
+        return np.concatenate([self.servo.qd, self.wrist.qd])
+
+    @property
+    def effort(self) -> np.ndarray:
+        return np.concatenate([self.servo.torque_nm, self.wrist.torque_nm])
+
+    def pad_poses(self) -> dict[str, Pose]:
+        """World frame of every finger's pad: its finger's pose carried by its wrist."""
+        rig = self.fingers.rig
+        w = self.wrist.q
+        out = {}
+        for name, pose in zip(rig.finger_names, rig.pad_poses(self.servo.q)):
+            side = 0 if name.startswith("left") else 1
+            out[name] = Pose(pose.rotation, pose.translation + [w[2 * side], 0.0, w[2 * side + 1]])
+        return out

@@ -34,6 +34,15 @@ PLANE_TOLERANCE_M = 1e-6
 # ----------------------------------------------------------------------------- rigid poses
 
 
+_EYE3 = np.eye(3)
+
+
+def _det3(r: np.ndarray) -> float:
+    a = r.tolist()
+    return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+
+
 @dataclass(frozen=True, eq=False)
 class Pose:
     """A rigid transform x' = R·x + t. rotation: (3, 3) float64, translation: (3,) float64 (m).
@@ -48,8 +57,7 @@ class Pose:
     def __post_init__(self) -> None:
         r = np.array(self.rotation, dtype=np.float64)
         t = np.array(self.translation, dtype=np.float64)
-        if r.shape != (3, 3) or not np.all(np.isfinite(r)) or not np.allclose(r.T @ r, np.eye(3), atol=1e-9) \
-                or np.linalg.det(r) < 0:
+        if r.shape != (3, 3) or not np.isfinite(r).all() or np.abs(r.T @ r - _EYE3).max() > 1e-9 or _det3(r) < 0:
             raise InvalidParameter("rotation", np.shape(self.rotation), "a finite (3, 3) proper rotation matrix")
         if t.shape != (3,) or not np.all(np.isfinite(t)):
             raise InvalidParameter("translation", np.shape(self.translation), "a finite (3,) vector (m)")

@@ -189,3 +189,18 @@ def fit_spline_reference(points: object) -> SplineFit:
         length_px=length,
         curvature_vectors=vectors * END_CORRECTION,
     )
+
+
+def sample_spline(points: object, n: int = 24) -> np.ndarray:
+    """(n, 2) points along the same natural spline through the 4 markers (for drawing it).
+
+    Degenerate input (see fit_spline) gives the markers themselves, joined straight.
+    """
+    from scipy.interpolate import CubicSpline
+
+    p = _as_points(points)
+    h = np.hypot(*np.diff(p, axis=0).T)
+    if not np.all(np.isfinite(p)) or np.any(h < MIN_CHORD_PX):
+        return p.copy()
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    return CubicSpline(t, p, bc_type="natural")(np.linspace(0.0, t[-1], max(2, int(n))))

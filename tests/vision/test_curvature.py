@@ -158,3 +158,20 @@ def test_rotating_and_translating_the_points_leaves_curvature_unchanged(points, 
     np.testing.assert_allclose(b.curvature_px, a.curvature_px, rtol=1e-6, atol=1e-9 * scale)
     assert b.bend == pytest.approx(a.bend, rel=1e-6, abs=1e-9)
     assert b.length_px == pytest.approx(a.length_px, rel=1e-9)
+
+
+def test_the_sampled_spline_passes_through_the_markers_and_bows_like_the_edge():
+    from paperviz.vision.curvature import sample_spline
+
+    # Four dots on an arc bulging up on screen (toward −v).
+    x = np.array([0.0, 100.0, 200.0, 300.0])
+    pts = np.stack([x, 50.0 + 0.002 * (x - 150.0) ** 2], axis=1)
+    curve = sample_spline(pts, 31)
+    assert curve.shape == (31, 2)
+    np.testing.assert_allclose(curve[0], pts[0]) and np.testing.assert_allclose(curve[-1], pts[-1])
+    dense = sample_spline(pts, 601)  # ≈ 0.5 px apart
+    for p in pts[1:3]:  # it passes through the inner dots too
+        assert np.min(np.hypot(*(dense - p).T)) < 0.5
+    middle = curve[15]
+    assert middle[1] < 50.0 + 0.002 * 50.0 ** 2  # above the chord between the inner dots: it bows
+    np.testing.assert_allclose(sample_spline(np.zeros((4, 2))), np.zeros((4, 2)))  # degenerate: the dots
