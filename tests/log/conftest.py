@@ -47,12 +47,14 @@ MSG_DEFINITIONS = {
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
-    """The shared data folder: $PAPERVIZ_SHARED_DATA, else <repo>/../shared/data. Fails (not skips) without it."""
+    """The shared data folder (Foxglove's schemas, real ROS 2 bags): $PAPERVIZ_SHARED_DATA,
+    else <repo>/../shared/data, else /work/shared/data. Fails (not skips) without it."""
     env = os.environ.get("PAPERVIZ_SHARED_DATA")
-    folder = Path(env) if env else REPO.parent / "shared" / "data"
-    if not folder.is_dir():
-        pytest.fail(f"the shared data folder {folder} does not exist: set PAPERVIZ_SHARED_DATA to it")
-    return folder.resolve()
+    candidates = [Path(env)] if env else [REPO.parent / "shared" / "data", Path("/work/shared/data")]
+    for folder in candidates:
+        if folder.is_dir():
+            return folder.resolve()
+    pytest.fail(f"the shared data folder is not at {' or '.join(map(str, candidates))}: set PAPERVIZ_SHARED_DATA to it")
 
 
 @pytest.fixture(scope="session")

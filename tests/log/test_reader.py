@@ -291,10 +291,9 @@ def test_inspect_json_is_one_object_with_the_summary(recording):
     assert all(t.keys() >= {"name", "schema", "messages"} for t in d["topics"])
 
 
-def test_inspect_reads_a_ros2_bag():
-    root = Path(os.environ.get("PAPERVIZ_SHARED_DATA", REPO.parent / "shared" / "data")) / "rosbag2"
-    bag = root / "talker.mcap"
-    assert bag.exists(), f"the ROS 2 sample bags are expected in {root} (set PAPERVIZ_SHARED_DATA)"
+def test_inspect_reads_a_ros2_bag(shared_data):
+    bag = shared_data / "rosbag2" / "talker.mcap"
+    assert bag.exists(), f"the ROS 2 sample bags are expected in {bag.parent}"
     out = runner.invoke(app, ["inspect", str(bag), "--json"])
     assert out.exit_code == 0, out.output
     d = json.loads(out.stdout)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import base64
 import json
-from pathlib import Path
 
 import cv2
 import jsonschema
@@ -16,18 +15,6 @@ from paperviz.log.schema import TOPICS
 from paperviz.log.writer import LogWriter, partial_path
 from paperviz.errors import InvalidParameter
 from paperviz.trial import Trial, TrialConfig
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def foxglove_schemas() -> Path:
-    import os
-
-    root = Path(os.environ.get("PAPERVIZ_SHARED_DATA", REPO.parent / "shared" / "data"))
-    folder = root / "foxglove-schemas"
-    assert folder.is_dir(), f"Foxglove's schemas are expected in {folder} (set PAPERVIZ_SHARED_DATA)"
-    return folder
-
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
@@ -128,9 +115,9 @@ def test_curvature_messages_carry_the_vision_bend_and_the_ground_truth(recorded)
     assert seen[1][0] == -1 and seen[1][1] < -0.2
 
 
-def test_every_message_on_a_well_known_topic_validates_against_foxglove_schemas(recorded):
+def test_every_message_on_a_well_known_topic_validates_against_foxglove_schemas(recorded, shared_data):
     path, _, _ = recorded
-    folder = foxglove_schemas()
+    folder = shared_data / "foxglove-schemas"
     validators = {}
     counts = {}
     for m in all_messages(path):
