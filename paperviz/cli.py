@@ -117,8 +117,12 @@ RECOVERED_EXIT = 3  # `inspect`: a damaged file of which a part could be read
 def inspect(
     file: str = typer.Argument(..., help="A paperviz log or any MCAP file (a ROS 2 bag too)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
+    decode: bool = typer.Option(True, help="ROS 2 bags: decode every message first, to find topics that cannot be."),
 ) -> None:
     """Summarise a log without reading its messages: topics, counts, duration, metadata.
+
+    A ROS 2 bag (profile ros2) is also decoded message by message (unless --no-decode): a
+    topic that cannot be decoded ends it with one error line naming the topic and why.
 
     Exit codes: 0 a sound file; 1 unreadable (one `error:` line); 3 damaged or unfinished
     but partly recovered (the summary of what was read, and what was lost)."""
@@ -129,6 +133,10 @@ def inspect(
 
     try:
         summary = LogReader(file).summary()
+        if decode and summary.profile == "ros2" and not summary.recovered:
+            from paperviz.log.ros2 import check_bag
+
+            check_bag(file)
     except PaperVizError as err:
         typer.echo("error: " + " ".join(str(err).split()), err=True)
         raise typer.Exit(1) from None

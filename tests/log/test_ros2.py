@@ -515,3 +515,32 @@ def test_an_output_the_writer_cannot_take_is_refused_before_reading(two_arms_bag
         import_bag(tmp_path / "missing.mcap", tmp_path / "out.json")
     with pytest.raises(LogError, match="does not exist"):
         import_bag(two_arms_bag, tmp_path / "no" / "such" / "out.mcap")
+
+
+@pytest.mark.parametrize("name, topic", [("only_services.mcap", "/add_two_ints/_service_event"),
+                                         ("wrong_rmw_test_0.mcap", "/test_topic")])
+def test_inspect_on_a_real_bag_that_cannot_be_decoded_ends_with_one_error_naming_the_topic(shared_data, name, topic):
+    from typer.testing import CliRunner
+
+    from paperviz.cli import app
+
+    out = CliRunner().invoke(app, ["inspect", str(shared_data / "rosbag2" / name)])
+    assert out.exit_code == 1 and out.stdout == ""
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("error: ") and repr(topic) in line and "Traceback" not in out.output
+
+
+@pytest.mark.parametrize("name, topics", [("talker.mcap", {"/topic": 10, "/rosout": 10}),
+                                          ("cdr_test_0.mcap", {"/test_topic": 3, "/array_topic": 4}),
+                                          ("rewriter_b_0.mcap", {"c_strings": 50, "a_empty": 25})])
+def test_inspect_on_a_decodable_real_bag_lists_its_topics_and_messages(shared_data, name, topics):
+    import json
+
+    from typer.testing import CliRunner
+
+    from paperviz.cli import app
+
+    out = CliRunner().invoke(app, ["inspect", str(shared_data / "rosbag2" / name), "--json"])
+    assert out.exit_code == 0, out.output
+    counts = {t["name"]: t["messages"] for t in json.loads(out.stdout)["topics"]}
+    assert topics.items() <= counts.items()
