@@ -29,7 +29,7 @@ from paperviz.paper.control import GripControl, Keyframes
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
 from paperviz.paper.model import SheetModel, build_model
 from paperviz.paper.runner import shape_changes
-from paperviz.paper.shapes import classify_bends, edge_curvatures
+from paperviz.paper.shapes import EdgeCurvatures, classify_bends, edge_curvatures
 from paperviz.paper.solver import step
 from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
 from paperviz.paper.state import SheetState
@@ -102,7 +102,8 @@ class TrialConfig:
 @dataclass(frozen=True)
 class TrialFrame:
     """What a trial shows at one camera frame: time, phase, sheet positions, what the camera
-    saw (None in open-loop mode without rendering) and the ground-truth shape."""
+    saw (None in open-loop mode without rendering), the ground-truth shape and the edge
+    curvatures it was classified from."""
 
     time_s: float
     phase: str
@@ -110,6 +111,7 @@ class TrialFrame:
     vision: VisionResult | None
     shape: str
     frame: np.ndarray | None
+    curvatures: EdgeCurvatures
 
 
 @dataclass
@@ -297,7 +299,7 @@ class Trial:
                 self.trigger_times[switch.phase] = switch.time_s
             if state.step % frame_every == 0:
                 yield TrialFrame(state.time_s, phase.name if phase else "done", state.particle_q,
-                                 vision, shape, frame)
+                                 vision, shape, frame, c)
 
     def run(self, record: str | Path | None = None, record_options: "RecordOptions | None" = None) -> TrialResult:
         """Run to the end; record: write the trial's log (MCAP) there as it runs."""

@@ -45,6 +45,23 @@ def wrist_joints(sides: tuple[str, ...]) -> JointSet:
                     np.full(n, -f["travel_m"]), np.full(n, f["travel_m"]))
 
 
+class _SetPoints:
+    """Joint set-points of commands, remembered for the last one: a servo loop asks for the
+    same command twice (the end of one step is the start of the next) and often for an
+    unchanged one (holds)."""
+
+    def __init__(self, of) -> None:
+        self._of = of
+        self._last: tuple[dict, object] | None = None
+
+    def pair(self, command: dict[str, float], command_next: dict[str, float]):
+        """(set-points of command, set-points of command_next)."""
+        a = self._last[1] if self._last is not None and self._last[0] == command else self._of(command)
+        b = a if command_next == command else self._of(command_next)
+        self._last = (dict(command_next), b)
+        return a, b
+
+
 class _FingerServos:
     """Every finger of a rig under PD, driven to pad-position targets through IK."""
 
@@ -94,7 +111,7 @@ class OneHandDrive:
         self.fingers = _FingerServos(rig)
         self.middle = rig.roles.index("push")
         self.corners = [i for i, r in enumerate(rig.roles) if r == "pinch"]
-        self._last: tuple[dict, np.ndarray] | None = None  # the last command and its set-points
+        self._set_points = _SetPoints(self._joint_targets)
 
     @property
     def servo(self) -> JointServo:
@@ -135,9 +152,7 @@ class OneHandDrive:
 
     def step(self, command: dict[str, float], command_next: dict[str, float], dt: float) -> dict[str, float]:
         """Advance dt (s) from the set-points of command to those of command_next."""
-        a = self._last[1] if self._last is not None and self._last[0] == command else self._joint_targets(command)
-        b = a if command_next == command else self._joint_targets(command_next)
-        self._last = (dict(command_next), b)
+        a, b = self._set_points.pair(command, command_next)
         self.fingers.step(a, b, dt)
         return self.pose()
 
@@ -172,7 +187,7 @@ class TwoHandDrive:
         joints = wrist_joints(("left", "right"))
         self.wrist = JointServo(joints, PDGains.tuned(joints.inertia_kg_m2, WRIST_BANDWIDTH_RAD_S))
         self.inward = np.array([1.0, -1.0])  # +x is inward for the left hand, −x for the right
-        self._last: tuple[dict, tuple[np.ndarray, np.ndarray]] | None = None
+        self._set_points = _SetPoints(self._targets)
 
     @property
     def servo(self) -> JointServo:
@@ -191,9 +206,7 @@ class TwoHandDrive:
 
     def step(self, command: dict[str, float], command_next: dict[str, float], dt: float) -> dict[str, np.ndarray]:
         """Advance dt (s) from the set-points of command to those of command_next."""
-        wa, fa = self._last[1] if self._last is not None and self._last[0] == command else self._targets(command)
-        wb, fb = (wa, fa) if command_next == command else self._targets(command_next)
-        self._last = (dict(command_next), (wb, fb))
+        (wa, fa), (wb, fb) = self._set_points.pair(command, command_next)
         self.wrist.step(wb, dt, (wb - wa) / dt)
         self.fingers.step(fa, fb, dt)
         return self.pose()

@@ -22,7 +22,6 @@ from paperviz.hand.finger import Pose
 from paperviz.log.messages import vision_edges
 from paperviz.log.schema import LOG_LEVELS, seconds_to_ns, time_of
 from paperviz.log.writer import LogWriter
-from paperviz.paper.shapes import edge_curvatures
 from paperviz.vision.curvature import sample_spline
 from paperviz.vision.render import FrameRenderer
 
@@ -150,7 +149,7 @@ class TrialRecorder:
         ]})
 
     def _vision(self, ns: int, f) -> None:
-        c = edge_curvatures(self.trial.model, f.particle_q)
+        c = f.curvatures
         edges = vision_edges(f.vision) if f.vision is not None else []
         self.writer.write("/vision/curvature", ns, {
             "edges": edges,

@@ -168,7 +168,8 @@ def test_the_sampled_spline_passes_through_the_markers_and_bows_like_the_edge():
     pts = np.stack([x, 50.0 + 0.002 * (x - 150.0) ** 2], axis=1)
     curve = sample_spline(pts, 31)
     assert curve.shape == (31, 2)
-    np.testing.assert_allclose(curve[0], pts[0]) and np.testing.assert_allclose(curve[-1], pts[-1])
+    np.testing.assert_allclose(curve[0], pts[0])
+    np.testing.assert_allclose(curve[-1], pts[-1])
     dense = sample_spline(pts, 601)  # ≈ 0.5 px apart
     for p in pts[1:3]:  # it passes through the inner dots too
         assert np.min(np.hypot(*(dense - p).T)) < 0.5
