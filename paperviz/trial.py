@@ -1,117 +1,150 @@
-"""One trial: physics + hand + camera + vision + controller → events and a result.
+"""One trial: physics + hand + camera + vision + controller → frames, events and a result.
 
 Physics steps at 1 kHz; a camera frame is rendered every 1/fps of sim time and the vision
 pipeline runs on each; the phase program switches on the trigger of the chosen mode:
 `vision` (the camera's straightness trigger, on rendered frames), `open-loop` (the fixed
 times tuned on the nominal trial) or `oracle` (the same trigger fed with the simulator's
-ground-truth curvature of the tracked edge, for diagnosis). `Trial.frames()` yields the
-state as it goes (the web demo streams it); `Trial.run()` returns the result.
+ground-truth curvature of the tracked edge, for diagnosis).
+
+`Trial.frames()` yields a `TrialFrame` at every camera frame: a self-contained snapshot
+(its own copies of the sheet, the hand's poses and joints, what the camera saw, the shape,
+and the events since the previous frame), so frames can be queued, recorded or streamed
+while the trial goes on. `Trial.setup` describes the trial; `Trial.result` is its outcome
+once the frames are exhausted; `Trial.run()` does it all at once. A diverging simulation
+ends the frames and becomes a result with failure "diverged".
 """
 
 from __future__ import annotations
 
 import time
-from pathlib import Path
 from dataclasses import asdict, dataclass, replace
-from typing import TYPE_CHECKING, Iterator, Literal
+from pathlib import Path
+from typing import TYPE_CHECKING, Iterator, Mapping
 
 import numpy as np
 
-from paperviz.control.operations import operation
 from paperviz.control.oracle import marker_spline_bend
-from paperviz.control.program import ProgramRunner, Switch, TriggerMode
-from paperviz.control.scripted import OneHandFingers, TwoHandPads
-from paperviz.errors import InvalidParameter, SimulationDiverged
+from paperviz.control.program import Program, ProgramRunner, Switch
+from paperviz.errors import PaperVizError, SimulationDiverged
 from paperviz.hand.drive import OneHandDrive, TwoHandDrive
-from paperviz.hand.grasp import PadSpec, SlipEvent, span_pulls
-from paperviz.hand.rig import rig_preset
-from paperviz.paper.control import GripControl, Keyframes
+from paperviz.hand.finger import Pose
+from paperviz.hand.grasp import SPONGE_PAD
+from paperviz.hand.grip import SlipWatch, TwoHandPads
+from paperviz.paper.control import GripControl, Keyframes, StepGrip
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
-from paperviz.paper.model import SheetModel, build_model
-from paperviz.paper.runner import shape_changes
+from paperviz.paper.runner import ShapeRuns
 from paperviz.paper.shapes import EdgeCurvatures, classify_bends, edge_curvatures
 from paperviz.paper.solver import step
-from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
 from paperviz.paper.state import SheetState
-from paperviz.vision.camera import Camera, CameraPose, camera_preset
-from paperviz.vision.markers import MARKER_PRESETS, marker_points
-from paperviz.vision.pipeline import VisionPipeline, VisionResult, calibrate
-from paperviz.vision.render import FrameRenderer, Occluder, RenderOptions
+from paperviz.trial_setup import (  # noqa: F401  (TrialConfig and friends are part of this module's API)
+    REFERENCE_SHEET_M,
+    TRIGGER_LEAD_S,
+    Scenario,
+    TrialConfig,
+    TrialSetup,
+    calibration_for,
+    describe,
+    scaled_camera,
+)
+from paperviz.vision.markers import marker_points
+from paperviz.vision.pipeline import VisionPipeline, VisionResult
+from paperviz.vision.render import FrameRenderer, Occluder
 from paperviz.vision.trigger import StraightnessTrigger, TriggerSettings
 
 if TYPE_CHECKING:
     from paperviz.log.recorder import RecordOptions
 
-Scenario = Literal["two-handed", "one-handed"]
 SUCCESS_HOLD_S = 0.5  # shape A must last this long at the end
-REFERENCE_SHEET_M = 0.18  # the camera presets frame the seed paper's 18 cm sheet
-# The hand's joints take a few ms to follow a switch, so the triggers fire that much ahead
-# of the straight edge by extrapolating its bend (TriggerSettings.lead_s); tuned on A4.
-TRIGGER_LEAD_S = {"two-handed": 0.008, "one-handed": 0.004}
+
+
+class TrialNotFinished(PaperVizError):
+    """A trial's result was asked for before its frames were exhausted."""
+
+    def __init__(self, time_s: float) -> None:
+        self.time_s = time_s
+        super().__init__(f"the trial has not finished (it is at {time_s:.3f} s): step its frames() to the end first")
 
 
 @dataclass(frozen=True)
-class TrialConfig:
-    """scenario, trigger mode, paper preset and seed; fps of the camera; camera noise (σ grey
-    levels); stiffness_factor scales the bending rigidity; grip_offset_m shifts the grip along
-    the gripped edge; orientation "short"/"long": which edge lies along x (α)."""
+class TrialEvent:
+    """Something that happened at time_s (s). kind and detail:
 
-    scenario: Scenario = "two-handed"
-    trigger: TriggerMode = "vision"
-    paper: str = "A4"
-    seed: int = 0
-    fps: float = 500.0
-    noise_sigma: float = 0.0
-    stiffness_factor: float = 1.0
-    orientation: Literal["short", "long"] | None = None  # None: short for two hands, long for one
-    grip_offset_m: float = 0.0  # the whole grip shifted along the gripped edge (x)
-    occlusion: tuple[float, float] | None = None  # (start s, duration s): a finger hides a dot
-    occluded_marker: int = 1
-
-    def __post_init__(self) -> None:
-        if self.scenario not in ("two-handed", "one-handed"):
-            raise InvalidParameter("scenario", self.scenario, "'two-handed' or 'one-handed'")
-        if self.trigger not in ("vision", "open-loop", "oracle"):
-            raise InvalidParameter("trigger", self.trigger, "'vision', 'open-loop' or 'oracle'")
-        if self.paper not in PRESETS:
-            raise InvalidParameter("paper", self.paper, "one of " + ", ".join(PRESETS))
-        if not 50.0 <= self.fps <= 1000.0:
-            raise InvalidParameter("fps", self.fps, "a frame rate from 50 to 1000 frames/s")
-        if self.occlusion is not None and not (self.occlusion[0] >= 0 and self.occlusion[1] > 0):
-            raise InvalidParameter("occlusion", self.occlusion, "(start ≥ 0 s, duration > 0 s)")
-        if self.orientation not in (None, "short", "long"):
-            raise InvalidParameter("orientation", self.orientation, "'short' or 'long'")
-
-    @property
-    def grip_orientation(self) -> str:
-        """Which edge lies along x (α): the two hands hold A4's long sides, bending its short
-        edge (the seed paper's experiment); one hand holds the long edge."""
-        if self.orientation is not None:
-            return self.orientation
-        return "short" if self.scenario == "two-handed" else "long"
-
-    def spec(self) -> PaperSpec:
-        spec = paper_preset(self.paper)
-        if spec.bending_model != "physical":
-            spec = spec.with_(bending_model="physical", iterations=1, substeps=0)
-        if self.grip_orientation == "long":
-            spec = spec.rotated()
-        return spec.with_(bending_rigidity_nm=spec.bending_rigidity_nm * self.stiffness_factor)
-
-
-@dataclass(frozen=True)
-class TrialFrame:
-    """What a trial shows at one camera frame: time, phase, sheet positions, what the camera
-    saw (None in open-loop mode without rendering), the ground-truth shape and the edge
-    curvatures it was classified from."""
+    - "switch": the program left a phase: {phase, reason, edge (a straight-edge exit's, or
+      None), next (the phase it went on to, or None at the end)};
+    - "trigger": the trial's straightness trigger fired on an edge: {edge, reason
+      ("straight", "sign-change", "predicted"), bend, source ("vision" or "oracle")};
+    - "shape": the sheet's shape changed (seen at a camera frame): {shape, previous};
+    - "crease": a fold became a crease: CreaseEvent.to_dict();
+    - "slip": a pad slipped: SlipEvent.to_dict().
+    """
 
     time_s: float
+    kind: str
+    detail: Mapping[str, object]
+
+    def to_dict(self) -> dict:
+        return {"time_s": round(self.time_s, 6), "kind": self.kind, **self.detail}
+
+    @property
+    def message(self) -> str:
+        """One line for a person (the log's /events, the live page)."""
+        d = self.detail
+        if self.kind == "switch":
+            return f"phase {d['phase']} ended at {self.time_s:.3f} s ({d['reason']})"
+        if self.kind == "trigger":
+            return f"{d['source']} trigger: the {d['edge']} edge went straight at {self.time_s:.3f} s ({d['reason']})"
+        if self.kind == "shape":
+            return f"shape {d['shape']}"
+        if self.kind == "crease":
+            return f"crease at ({d['x_m']:.3f}, {d['y_m']:.3f}) m, fold {d['angle_rad']:.2f} rad"
+        if self.kind == "slip":
+            return f"the {d['pad']} pad slipped at {d['time_s']:.3f} s ({d['force_n']:.1f} N > {d['limit_n']:.1f} N)"
+        return f"{self.kind} at {self.time_s:.3f} s"
+
+
+@dataclass(frozen=True)
+class JointSample:
+    """The hand's joints at one instant: position (rad or m), velocity, effort (N·m or N),
+    each (J,) in the order of names."""
+
+    names: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class TrialFrame:
+    """What a trial shows at one camera frame, as a snapshot nothing later changes.
+
+    time_s, step: sim time (s) and physics step; phase: the program's phase ("done" after it);
+    particle_q: (N, 3) float64 sheet positions (m); command: the program's commanded pose
+    (set-point name → value); reached: the pose the joints reached (two hands: (left, right)
+    pairs); pads: every finger's pad frame in the world; fingers: (F, 3, 3) each finger's
+    joint 0, joint 1 and tip (m), in setup.finger_names order; joints: the joint states;
+    vision: what the camera saw (None when vision did not run); frame: the (H, W) uint8
+    pixels, when rendered; occluders: what hid the markers from the camera; shape: the
+    ground-truth shape (A–E) and curvatures its edge curvatures; events: what happened since
+    the previous frame; camera: False only for the last frame when the trial ended between
+    two camera frames (it carries the last events).
+    """
+
+    time_s: float
+    step: int
     phase: str
     particle_q: np.ndarray
+    command: Mapping[str, float]
+    reached: Mapping[str, object]
+    pads: Mapping[str, Pose]
+    fingers: np.ndarray
+    joints: JointSample
     vision: VisionResult | None
     shape: str
-    frame: np.ndarray | None
     curvatures: EdgeCurvatures
+    frame: np.ndarray | None = None
+    occluders: tuple[Occluder, ...] = ()
+    events: tuple[TrialEvent, ...] = ()
+    camera: bool = True
 
 
 @dataclass
@@ -128,6 +161,8 @@ class TrialResult:
     sim_s: float
     wall_s: float
     frames: int
+    program: str = ""
+    note: str | None = None  # why a trial ended early (e.g. how the simulation diverged)
 
     @property
     def crease(self) -> bool:
@@ -138,7 +173,7 @@ class TrialResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "success": self.success,
             "failure": self.failure,
             "shape_sequence": self.shape_sequence,
@@ -149,75 +184,66 @@ class TrialResult:
             "switches": [{"phase": s.phase, "time_s": round(s.time_s, 4), "reason": s.reason} for s in self.switches],
             "creases": [c.to_dict() for c in self.creases],
             "config": asdict(self.config),
+            "program": self.program,
             "timings": {"sim_s": round(self.sim_s, 4), "wall_s": round(self.wall_s, 3), "rtf": round(self.rtf, 3),
                         "frames": self.frames},
         }
+        if self.note is not None:
+            out["note"] = self.note
+        return out
 
 
-def scaled_camera(preset: str, spec: PaperSpec) -> Camera:
-    """The preset camera moved out in proportion to the sheet, so it frames it the same way."""
-    cam = camera_preset(preset)
-    k = max(spec.size_x_m, spec.size_y_m) / REFERENCE_SHEET_M
-    eye = cam.eye * k
-    target = eye + cam.pose.optical_axis
-    return replace(cam, pose=CameraPose.look_at(eye, target))
+def _pose_values(pose: Mapping[str, object]) -> dict[str, object]:
+    """A reached pose with plain floats (two hands: (left, right) tuples), owned by the caller."""
+    return {k: (float(v) if np.ndim(v) == 0 else tuple(float(x) for x in np.ravel(v))) for k, v in pose.items()}
 
 
 class Trial:
-    """One trial, stepped by frames() (a generator) or all at once by run()."""
+    """One trial, stepped by frames() (a generator) or all at once by run().
 
-    def __init__(self, config: TrialConfig) -> None:
+    program: the phases to run (default: the operation's for config.scenario).
+    """
+
+    def __init__(self, config: TrialConfig, program: Program | None = None) -> None:
         self.config = config
-        self.spec = config.spec()
-        self.model: SheetModel = build_model(self.spec)
-        self.program = operation(config.scenario, self.spec)
+        setup = describe(config, program)
+        spec, model = setup.spec, setup.model
+        self.spec, self.model, self.program = spec, model, setup.program
         self.runner = ProgramRunner(self.program, config.trigger)
-        two = config.scenario == "two-handed"
-        # The hands hold the middle half of each β edge: narrower pads let A4's long flaps fold.
-        self.grip = TwoHandPads.on(self.model, 2, max(3, self.model.ny // 2)) if two else OneHandFingers.on(self.model)
-        preset = "two-handed" if two else "one-handed"
-        self.camera = scaled_camera(preset, self.spec)
-        self.layouts = MARKER_PRESETS[preset]
+        self.grip = setup.grip
+        self.camera, self.layouts = setup.camera, setup.layouts
         rng = np.random.default_rng(config.seed)
-        self.state = SheetState.rest(self.model)
-        self.state.particle_q[:, 2] += rng.normal(0.0, 0.0005, self.model.particle_count)
-        self.renderer = FrameRenderer(
-            self.model, self.camera, self.layouts, RenderOptions(noise_sigma=config.noise_sigma), seed=config.seed
-        )
-        reference = None if two else self._hanging_reference()
+        self.state = SheetState.rest(model)
+        self.state.particle_q[:, 2] += rng.normal(0.0, 0.0005, model.particle_count)
+        self.renderer = FrameRenderer(model, self.camera, self.layouts, setup.render_options, seed=config.seed)
         triggers = TriggerSettings(lead_s=TRIGGER_LEAD_S[config.scenario])
-        self.pipeline = VisionPipeline(calibrate(self.model, self.camera, self.layouts, reference), trigger_settings=triggers)
+        self.pipeline = VisionPipeline(setup.calibration, trigger_settings=triggers)
         self.oracle = {layout.edge: StraightnessTrigger(triggers) for layout in self.layouts}
-        self.creases = CreaseMonitor(self.model)
-        self.pad = PadSpec()
-        self.slips: list[SlipEvent] = []
-        self._held = self.grip.ids.copy()
+        self.creases = CreaseMonitor(model)
+        two = isinstance(self.grip, TwoHandPads)
+        self.slip = SlipWatch(self.grip, SPONGE_PAD) if two else None
         # Every joint (fingers, wrists, arm) is a motor under 1 kHz PD: the sheet follows the
         # pose the joints reach, so a commanded move takes the time the motors need.
-        self.rig = rig_preset(preset, self.spec)
+        self.rig = setup.rig
         self.drive = TwoHandDrive(self.rig, self.grip.column_m) if two else OneHandDrive(self.rig)
-        self.reached = self.drive.pose()
-        self._held_q = self._targets(self.reached)  # where the held particles are now
-        self.pose_log: list[tuple[float, dict, dict]] = []  # (t s, commanded pose, reached pose)
+        self.setup: TrialSetup = replace(setup, joint_names=tuple(self.drive.joint_names))
+        self._offset = np.array([config.grip_offset_m, 0.0, 0.0])
+        self._held_q = self._targets(self.drive.pose())  # where the held particles are now
+        self._held_ids = GripControl(self.grip.ids, Keyframes(np.zeros(1), self._held_q[None])).particle_ids
+        self._keep: np.ndarray | None = None  # after a slip: which of the grip's particles are held
         self.trigger_times: dict[str, float] = {}
-        self._shapes: list[tuple[float, str]] = []
+        self._shapes = ShapeRuns()
         self.frames_seen = 0
+        self._events: list[TrialEvent] = []
+        self._last_frame_shape: str | None = None
+        self._result: TrialResult | None = None
+        self._started = False
 
     def _targets(self, reached: dict) -> np.ndarray:
-        """(P, 3) held-particle positions for the pose the hand's joints reached."""
-        if isinstance(self.grip, TwoHandPads):
-            out = self.grip.targets(reached["inward_m"], reached["lift_m"], reached["tilt_rad"])
-        else:
-            out = self.grip.targets(reached["pitch_rad"], reached["middle_m"], reached["corners_m"])
-        # A grip offset: the sheet sits off-centre in the hand, so the hand (and its pivot) are
-        # displaced along x relative to the sheet (and the camera, fixed to the world).
-        out[:, 0] += self.config.grip_offset_m
-        return out
-
-    @property
-    def arm_log(self) -> list[tuple[float, float, float]]:
-        """(t s, commanded, reached) arm pitch (rad) of a one-handed trial."""
-        return [(t, c.get("pitch_rad", 0.0), r["pitch_rad"]) for t, c, r in self.pose_log if "pitch_rad" in r]
+        """(P, 3) held-particle positions for the pose the hand's joints reached. A grip
+        offset: the sheet sits off-centre in the hand, so the hand (and its pivot) are
+        displaced along x relative to the sheet (and the camera, fixed to the world)."""
+        return self.grip.held_positions(reached) + self._offset
 
     def occluders(self, t: float) -> list[Occluder]:
         """A fingertip between the camera and one dot while the occlusion lasts."""
@@ -234,72 +260,140 @@ class Trial:
         half = 0.3 * max(self.spec.size_x_m, self.spec.size_y_m) / REFERENCE_SHEET_M * 0.01
         return [Occluder(np.array([centre + half * (a * side + b * up) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]))]
 
-    def _check_slip(self, t: float, targets: np.ndarray) -> None:
-        """Two hands pulling a straight sheet further apart shear their sponge pads; past the
-        friction limit the pad slips and lets go (the paper: overstretching makes the fingers
-        slip). The pull comes from the pads' own kinematics (see docs/hand.md)."""
-        if not isinstance(self.grip, TwoHandPads) or self.slips:
-            return
-        n = self.grip.n_left
-        rest = self.model.particle_q_rest[self.grip.ids]
-        centres_rest = np.stack([rest[:n].mean(axis=0), rest[n:].mean(axis=0)])
-        centres_now = np.stack([targets[:n].mean(axis=0), targets[n:].mean(axis=0)])
-        k = np.full(2, 2.0 * self.pad.shear_stiffness_n_m)  # two faces per pinch
-        pull = float(np.linalg.norm(span_pulls(centres_rest, centres_now, k)[1]))
-        if pull > self.pad.friction_limit_n:
-            self.slips.append(SlipEvent(t, "right", pull, self.pad.friction_limit_n))
-            self._held = self.grip.ids[:n]  # the right hand lets go
-
-    def _hanging_reference(self) -> np.ndarray:
-        """The sheet settled in the one-handed grip: the pose the camera is calibrated on."""
-        state = SheetState.rest(self.model)
-        held = self.grip.targets(0.0, 0.0)
-        control = GripControl(self.grip.ids, Keyframes(np.zeros(1), held[None]))
-        for _ in range(int(0.5 / self.spec.dt_s)):
-            step(self.model, state, state, control)
-        return state.particle_q.copy()
+    # -- stepping
 
     def frames(self, keep_frames: bool = False) -> Iterator[TrialFrame]:
-        """Run the trial, yielding at every camera frame; the frame's pixels come with it
-        whenever vision rendered them (keep_frames: render them in open-loop mode too)."""
+        """Run the trial, yielding a TrialFrame at every camera frame; the frame's pixels come
+        with it whenever vision rendered them (keep_frames: render them in open-loop mode
+        too). When the frames are exhausted, `result` holds the outcome."""
+        if self._started:
+            raise PaperVizError("a trial runs once: make a new Trial to run it again")
+        self._started = True
+        wall0 = time.perf_counter()
+        failure = note = None
+        try:
+            yield from self._frames(keep_frames)
+        except SimulationDiverged as err:
+            failure, note = "diverged", str(err)
+        finally:
+            self._wall_s = time.perf_counter() - wall0
+        self._result = self._make_result(failure, note, self._wall_s)
+
+    def _frames(self, keep_frames: bool) -> Iterator[TrialFrame]:
         dt = self.spec.dt_s
         frame_every = max(1, int(round(1.0 / (self.config.fps * dt))))
-        state, model = self.state, self.model
-        while not self.runner.done:
+        state, model, runner = self.state, self.model, self.runner
+        render = self.config.trigger != "open-loop" or keep_frames
+        command = runner.targets(state.time_s)
+        while not runner.done:
             t0 = state.time_s
-            command = self.runner.targets(t0 + dt)
-            reached = self.drive.step(self.runner.targets(t0), command, dt)
-            self.pose_log.append((t0 + dt, command, reached))
+            t1 = t0 + dt
+            command_next = runner.targets(t1)
+            reached = self.drive.step(command, command_next, dt)
             a, b = self._held_q, self._targets(reached)
-            self.reached, self._held_q = reached, b
-            keep = np.isin(self.grip.ids, self._held)
-            control = GripControl(self.grip.ids[keep], Keyframes(np.array([t0, t0 + dt]), np.stack([a[keep], b[keep]])))
-            step(model, state, state, control)
-            self.creases.update(state)
-            self._check_slip(state.time_s, b)
+            self._held_q = b
+            if self._keep is None:
+                grip = StepGrip(self._held_ids, t0, t1, a, b)
+            else:
+                grip = StepGrip(self._held_ids, t0, t1, a[self._keep], b[self._keep])
+            step(model, state, state, grip)
+            for c in self.creases.update(state):
+                self._events.append(TrialEvent(state.time_s, "crease", c.to_dict()))
+            if self.slip is not None and (slip := self.slip.check(state.time_s, b)) is not None:
+                self._keep = self.slip.held_mask()
+                self._held_ids = self.grip.ids[self._keep]
+                self._events.append(TrialEvent(state.time_s, "slip", slip.to_dict()))
             c = edge_curvatures(model, state.particle_q)
             shape = classify_bends(c.alpha_bend, c.beta_bend)
-            self._shapes.append((state.time_s, shape))
+            self._shapes.add(state.time_s, shape)
+            at_frame = state.step % frame_every == 0
             straight: set[str] = set()
             vision = frame = None
-            if state.step % frame_every == 0:
-                if self.config.trigger != "open-loop" or keep_frames:
-                    frame = self.renderer.render(state.particle_q, self.occluders(state.time_s))
+            occluders: list[Occluder] = []
+            if at_frame:
+                if render:
+                    occluders = self.occluders(state.time_s)
+                    frame = self.renderer.render(state.particle_q, occluders)
                     vision = self.pipeline.process(frame, state.time_s)
                     self.frames_seen += 1
-                if self.config.trigger == "vision" and vision is not None:
-                    straight = {name for name, _ev in vision.triggers}
-                elif self.config.trigger == "oracle":
-                    for layout in self.layouts:
-                        if self.oracle[layout.edge].update(state.time_s, marker_spline_bend(model, state.particle_q, layout)):
-                            straight.add(layout.edge)
-            phase = self.runner.phase
-            switch = self.runner.update(state.time_s, straight)
-            if switch is not None and switch.reason in ("trigger", "open-loop", "timeout"):
-                self.trigger_times[switch.phase] = switch.time_s
-            if state.step % frame_every == 0:
-                yield TrialFrame(state.time_s, phase.name if phase else "done", state.particle_q,
-                                 vision, shape, frame, c)
+                elif self.config.occlusion is not None:
+                    occluders = self.occluders(state.time_s)
+                straight = self._straight_edges(state.time_s, vision)
+            phase = runner.phase
+            switch = runner.update(state.time_s, straight)
+            if switch is not None:
+                self._switched(switch, phase)
+            command = command_next if switch is None else runner.targets(t1)
+            if at_frame:
+                yield self._snapshot(phase.name if phase else "done", command_next, reached, vision, shape, c,
+                                     frame, occluders)
+            elif runner.done:  # the end, between two camera frames: one more frame for the last events
+                yield replace(self._snapshot("done", command_next, reached, None, shape, c, None, occluders),
+                              camera=False)
+
+    def _straight_edges(self, t: float, vision: VisionResult | None) -> set[str]:
+        """Edges the trigger of this trial's mode says went straight at this frame."""
+        out: set[str] = set()
+        if self.config.trigger == "vision" and vision is not None:
+            for edge, ev in vision.triggers:
+                out.add(edge)
+                self._events.append(TrialEvent(t, "trigger", {"edge": edge, "reason": ev.reason,
+                                                              "bend": float(ev.bend), "source": "vision"}))
+        elif self.config.trigger == "oracle":
+            for layout in self.layouts:
+                ev = self.oracle[layout.edge].update(t, marker_spline_bend(self.model, self.state.particle_q, layout))
+                if ev:
+                    out.add(layout.edge)
+                    self._events.append(TrialEvent(t, "trigger", {"edge": layout.edge, "reason": ev.reason,
+                                                                  "bend": float(ev.bend), "source": "oracle"}))
+        return out
+
+    def _switched(self, switch: Switch, phase) -> None:
+        if switch.reason in ("trigger", "open-loop", "timeout"):
+            self.trigger_times[switch.phase] = switch.time_s
+        edge = phase.exit.edge if phase is not None and phase.exit.kind == "straight" else None
+        nxt = self.runner.phase
+        self._events.append(TrialEvent(switch.time_s, "switch", {"phase": switch.phase, "reason": switch.reason,
+                                                                 "edge": edge, "next": nxt.name if nxt else None}))
+
+    def _snapshot(self, phase: str, command: dict, reached: dict, vision, shape: str, c: EdgeCurvatures,
+                  frame, occluders) -> TrialFrame:
+        state = self.state
+        if shape != self._last_frame_shape:
+            self._events.append(TrialEvent(state.time_s, "shape", {"shape": shape, "previous": self._last_frame_shape}))
+            self._last_frame_shape = shape
+        drive = self.drive
+        pads = {name: Pose(p.rotation, p.translation + self._offset) for name, p in drive.pad_poses().items()}
+        # The rig's links at the joints' angles, carried with each pad (wrists, grip offset).
+        fingers = self.rig.finger_points(drive.q[: self.rig.joint_count])
+        fingers += np.array([pads[n].translation for n in self.setup.finger_names])[:, None, :] - fingers[:, 2:3, :]
+        events, self._events = tuple(self._events), []
+        return TrialFrame(
+            time_s=state.time_s,
+            step=state.step,
+            phase=phase,
+            particle_q=state.particle_q.copy(),
+            command=dict(command),
+            reached=_pose_values(reached),
+            pads=pads,
+            fingers=fingers,
+            joints=JointSample(self.setup.joint_names, drive.q, drive.qd, drive.effort),
+            vision=vision,
+            shape=shape,
+            curvatures=c,
+            frame=frame,
+            occluders=tuple(occluders),
+            events=events,
+        )
+
+    # -- the outcome
+
+    @property
+    def result(self) -> TrialResult:
+        """The outcome, once frames() is exhausted (run() returns it too)."""
+        if self._result is None:
+            raise TrialNotFinished(self.state.time_s)
+        return self._result
 
     def run(self, record: str | Path | None = None, record_options: "RecordOptions | None" = None) -> TrialResult:
         """Run to the end; record: write the trial's log (MCAP) there as it runs."""
@@ -307,35 +401,28 @@ class Trial:
         if record is not None:
             from paperviz.log.recorder import RecordOptions, TrialRecorder
 
-            recorder = TrialRecorder(self, record, record_options or RecordOptions())
-        wall0 = time.perf_counter()
-        failure = None
+            recorder = TrialRecorder(self.setup, record, record_options or RecordOptions())
         try:
             for frame in self.frames():
                 if recorder is not None:
                     recorder.frame(frame)
-        except SimulationDiverged:
-            failure = "diverged"
         except BaseException:
             if recorder is not None:
                 recorder.abandon()  # the .partial file keeps what was recorded
             raise
-        wall = time.perf_counter() - wall0
-        result = self._result(failure, wall)
         if recorder is not None:
-            recorder.finish(result)
-        return result
+            recorder.finish(self.result)
+        return self.result
 
-    def _result(self, failure: str | None, wall_s: float) -> TrialResult:
-        changes = shape_changes(self._shapes)
+    def _make_result(self, failure: str | None, note: str | None, wall_s: float) -> TrialResult:
+        changes = self._shapes.changes()
         end = self.state.time_s
-        tail = [s for t, s in self._shapes if t >= end - SUCCESS_HOLD_S]
-        held_a = bool(tail) and all(s == "A" for s in tail)
+        held_a = self._shapes.held_a_since(end - SUCCESS_HOLD_S)
         timed_out = any(s.reason == "timeout" for s in self.runner.switches)
         if failure is None:
             if self.creases.creased:
                 failure = "crease"
-            elif self.slips:
+            elif self.slip is not None and self.slip.slip is not None:
                 failure = "slip"
             elif not held_a:
                 failure = "marker-lost" if timed_out and self.config.trigger == "vision" else "wrong-final-shape"
@@ -348,12 +435,14 @@ class Trial:
             trigger_times=dict(self.trigger_times),
             switches=list(self.runner.switches),
             creases=list(self.creases.events),
-            slip=bool(self.slips),
+            slip=self.slip is not None and self.slip.slip is not None,
             sim_s=end,
             wall_s=wall_s,
             frames=self.frames_seen,
+            program=self.program.name,
+            note=note,
         )
 
 
-def run_trial(config: TrialConfig, record: str | Path | None = None) -> TrialResult:
-    return Trial(config).run(record)
+def run_trial(config: TrialConfig, record: str | Path | None = None, program: Program | None = None) -> TrialResult:
+    return Trial(config, program).run(record)

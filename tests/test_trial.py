@@ -50,32 +50,34 @@ def _direct(move_s):
     return program
 
 
-def test_skipping_the_staged_phases_creases_the_sheet(monkeypatch):
+def _program(make, config):
+    return make(config.spec())
+
+
+def test_skipping_the_staged_phases_creases_the_sheet():
     # From the sagging D straight to A's pose in one quick move (0.1 s; at 0.15 s the
     # PD-driven hand's lag softens it enough that the sheet ends in B instead, uncreased).
-    monkeypatch.setitem(operations.OPERATIONS, "two-handed", _direct(0.1))
-    r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
+    config = TrialConfig("two-handed", "open-loop", "A4")
+    r = run_trial(config, program=_program(_direct(0.1), config))
     assert not r.success and r.failure == "crease" and r.crease
     assert "A" not in r.shape_sequence
 
 
-def test_skipping_the_staged_phases_slowly_never_reaches_a(monkeypatch):
-    monkeypatch.setitem(operations.OPERATIONS, "two-handed", _direct(0.3))
-    r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
+def test_skipping_the_staged_phases_slowly_never_reaches_a():
+    config = TrialConfig("two-handed", "open-loop", "A4")
+    r = run_trial(config, program=_program(_direct(0.3), config))
     assert not r.success and r.shape_sequence[-1] == "B"
 
 
-def test_a_slow_swing_fails_gravity_wins(monkeypatch):
-    slow = operations.one_handed
-
+def test_a_slow_swing_fails_gravity_wins():
     def slowed(spec):
-        p = slow(spec)
+        p = operations.one_handed(spec)
         phases = tuple(Phase(ph.name, ph.targets, ph.exit, ramp_s=0.7 if ph.name == "swing-down" else ph.ramp_s)
                        for ph in p.phases)
         return Program(p.name, phases, p.initial)
 
-    monkeypatch.setitem(operations.OPERATIONS, "one-handed", slowed)
-    r = run_trial(TrialConfig("one-handed", "vision", "A4"))
+    config = TrialConfig("one-handed", "vision", "A4")
+    r = run_trial(config, program=_program(slowed, config))
     assert not r.success
     assert r.failure in ("wrong-final-shape", "marker-lost")
 
@@ -99,17 +101,15 @@ def test_bad_trial_parameters_say_what_is_allowed():
     assert out.exit_code == 2 and "scenario" in out.output and "Traceback" not in out.output
 
 
-def test_overstretching_the_sheet_makes_the_pads_slip(monkeypatch):
-    nominal = operations.two_handed
-
+def test_overstretching_the_sheet_makes_the_pads_slip():
     def overpull(spec):
-        p = nominal(spec)
+        p = operations.two_handed(spec)
         phases = tuple(Phase(ph.name, {**ph.targets, "inward_m": -0.015} if ph.name == "pull" else ph.targets,
                              Exit.after(0.3) if ph.name == "pull" else ph.exit, ph.ramp_s) for ph in p.phases)
         return Program(p.name, phases, p.initial)
 
-    monkeypatch.setitem(operations.OPERATIONS, "two-handed", overpull)
-    r = run_trial(TrialConfig("two-handed", "open-loop", "A4"))
+    config = TrialConfig("two-handed", "open-loop", "A4")
+    r = run_trial(config, program=_program(overpull, config))
     assert r.slip and r.failure == "slip" and not r.success
 
 
@@ -117,10 +117,11 @@ def test_the_arm_is_a_pd_motor_a_commanded_swing_takes_time_within_its_limits():
     from paperviz.hand.rig import ARM_FIGURES
     from paperviz.trial import Trial
 
-    trial = Trial(TrialConfig("one-handed", "open-loop", "A4"))
-    trial.run()
-    t, command, actual = (np.array(c) for c in zip(*trial.arm_log))
-    speed = np.abs(np.diff(actual)) / 0.001
+    frames = [f for f in Trial(TrialConfig("one-handed", "open-loop", "A4")).frames() if f.camera]
+    t = np.array([f.time_s for f in frames])
+    command = np.array([f.command["pitch_rad"] for f in frames])
+    actual = np.array([f.reached["pitch_rad"] for f in frames])
+    speed = np.abs(np.diff(actual)) / np.diff(t)
     assert speed.max() <= ARM_FIGURES["max_speed_rad_s"] + 1e-9
     # The command stops dead at the bottom of the swing; a torque-limited motor cannot: it
     # runs on past the target (v²/2a ≈ 0.045 rad at 6 rad/s and 400 rad/s²), then settles.
@@ -135,15 +136,15 @@ def test_two_handed_pads_follow_the_pd_driven_hand_not_the_command():
     from paperviz.trial import Trial
 
     trial = Trial(TrialConfig("two-handed", "open-loop", "A4"))
-    r = trial.run()
-    assert r.success, r.to_dict()
-    t = np.array([p[0] for p in trial.pose_log])
-    command = np.array([p[1].get("tilt_rad", 0.0) for p in trial.pose_log])
-    reached = np.array([p[2]["tilt_rad"][0] for p in trial.pose_log])
+    frames = [f for f in trial.frames() if f.camera]
+    assert trial.result.success, trial.result.to_dict()
+    t = np.array([f.time_s for f in frames])
+    command = np.array([f.command["tilt_rad"] for f in frames])
+    reached = np.array([f.reached["tilt_rad"][0] for f in frames])
     # align-up flips the tilt by 0.6 rad in 50 ms: the fingers lag it, then settle on it.
     flip = t[np.argmax(command > 0.0)]
     during = (t >= flip) & (t <= flip + 0.05)
     assert np.abs(command[during] - reached[during]).max() > 0.02
-    assert np.abs(command[-100:] - reached[-100:]).max() < 1e-3
-    names = trial.drive.joint_names
-    assert "left-inner/0" in names and "right-wrist/x" in names and len(trial.drive.q) == len(names)
+    assert np.abs(command[-50:] - reached[-50:]).max() < 1e-3
+    names = trial.setup.joint_names
+    assert "left-inner/0" in names and "right-wrist/x" in names and len(frames[-1].joints.position) == len(names)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from paperviz.errors import InvalidParameter
+from paperviz.hand.grip import OneHandFingers, TwoHandPads
 from paperviz.paper.control import GripControl, Keyframes
 from paperviz.paper.model import SheetModel, build_model
 from paperviz.paper.runner import SheetRun, perturbed_rest, simulate
@@ -122,82 +123,6 @@ def _interp(poses, t: float, fields: tuple[str, ...]) -> list[float]:
     k = int(np.searchsorted(times, t, side="right")) - 1
     u = (t - times[k]) / (times[k + 1] - times[k])
     return [(1 - u) * getattr(poses[k], f) + u * getattr(poses[k + 1], f) for f in fields]
-
-
-def _rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-@dataclass(frozen=True, eq=False)
-class TwoHandPads:
-    """Two pads on the middle rows of both β edges; ids: (P,) int32 held particles."""
-
-    model: SheetModel
-    ids: np.ndarray
-    n_left: int
-    pivots: tuple[np.ndarray, np.ndarray]
-
-    @classmethod
-    def on(cls, model: SheetModel, columns: int = 2, rows: int = 3) -> "TwoHandPads":
-        ny, nx = model.ny, model.nx
-        if not 1 <= columns < nx // 2 or not 1 <= rows <= ny:
-            raise InvalidParameter("grip", (columns, rows), f"columns < {nx // 2}, rows ≤ {ny}")
-        r0 = (ny - rows) // 2
-        rr = range(r0, r0 + rows)
-        left = [model.index(c, r) for r in rr for c in range(columns)]
-        right = [model.index(nx - 1 - c, r) for r in rr for c in range(columns)]
-        q0 = model.particle_q_rest
-        pivots = (q0[model.index(0, ny // 2)] * [1, 0, 1], q0[model.index(nx - 1, ny // 2)] * [1, 0, 1])
-        return cls(model, np.array(left + right, dtype=np.int32), len(left), pivots)
-
-    def targets(self, inward_m, lift_m, tilt_rad) -> np.ndarray:
-        """(P, 3) positions of the held particles for a pose: each value a number (the left
-        hand's; the right mirrors it) or a (left, right) pair."""
-        inward, lift, tilt = (np.broadcast_to(np.asarray(v, dtype=np.float64), (2,)) for v in (inward_m, lift_m, tilt_rad))
-        q0 = self.model.particle_q_rest[self.ids]
-        piv_l, piv_r = self.pivots
-        # Left pad: rotating by −tilt about y raises the inner column for a positive tilt.
-        lp = (q0[: self.n_left] - piv_l) @ _rot_y(-tilt[0]).T + piv_l + [inward[0], 0.0, lift[0]]
-        rp = (q0[self.n_left:] - piv_r) @ _rot_y(tilt[1]).T + piv_r + [-inward[1], 0.0, lift[1]]
-        return np.concatenate([lp, rp])
-
-    @property
-    def column_m(self) -> float:
-        """Distance between the pads' outer and inner control columns (m)."""
-        return float(self.model.spec.spacing_x_m)
-
-
-@dataclass(frozen=True, eq=False)
-class OneHandFingers:
-    """Three fingers (corners and middle) on the α edge at y min, `rows` deep; an arm pivots
-    about an axis parallel to x, `arm_radius_m` behind the grip."""
-
-    model: SheetModel
-    ids: np.ndarray
-    middle: np.ndarray
-    pivot: np.ndarray
-
-    @classmethod
-    def on(cls, model: SheetModel, rows: int = 2, arm_radius_m: float = 0.25) -> "OneHandFingers":
-        nx = model.nx
-        cols = [0, nx // 2, nx - 1]  # outer fingers at the corners, one in the middle
-        ids = np.array([model.index(c, r) for c in cols for r in range(rows)], dtype=np.int32)
-        middle = np.array([c == nx // 2 for c in cols for _ in range(rows)])
-        pivot = np.array([0.0, model.particle_q_rest[0, 1] - arm_radius_m, 0.0])
-        return cls(model, ids, middle, pivot)
-
-    def targets(self, pitch_rad: float, push_m: float, corners_m: float = 0.0) -> np.ndarray:
-        """(P, 3) positions of the held particles for an arm pitch, the middle finger raised by
-        push_m and the corner fingers lowered by corners_m (in the hand's frame)."""
-        dz = np.where(self.middle, push_m, -corners_m)
-        p = self.model.particle_q_rest[self.ids] + dz[:, None] * [0.0, 0.0, 1.0]
-        return (p - self.pivot) @ _rot_x(pitch_rad).T + self.pivot
 
 
 def two_hand_control(model: SheetModel, script: TwoHandScript) -> GripControl:

@@ -1,4 +1,4 @@
-"""The robot hand: two-link fingers, joint PD servos, sponge pads (pinch, push, slip), rigs."""
+"""The robot hand: two-link fingers, joint PD servos, sponge pads and slip, rigs, drives, grips."""
 
 from paperviz.hand.finger import (
     HIGH_SPEED_FINGER,
@@ -15,17 +15,10 @@ from paperviz.hand.pd import JointServo, JointSet, PDGains, Trajectory
 from paperviz.hand.grasp import (
     SPONGE_PAD,
     PadSpec,
-    Pinch,
-    PushContact,
     SlipEvent,
-    combine_holds,
-    pad_corners,
     pad_footprint_xy,
     pad_particles,
-    pulling_force,
-    pulling_force_vector,
     span_pulls,
-    tangential_force,
 )
 from paperviz.hand.rig import RIG_PRESETS, ArmSpec, JigSpec, Rig, rig_preset
 
@@ -45,17 +38,10 @@ __all__ = [
     "Trajectory",
     "SPONGE_PAD",
     "PadSpec",
-    "Pinch",
-    "PushContact",
     "SlipEvent",
-    "combine_holds",
-    "pad_corners",
     "pad_footprint_xy",
     "pad_particles",
-    "pulling_force",
-    "pulling_force_vector",
     "span_pulls",
-    "tangential_force",
     "RIG_PRESETS",
     "ArmSpec",
     "JigSpec",

@@ -26,6 +26,7 @@ import numpy as np
 
 from paperviz.errors import InvalidParameter
 from paperviz.hand.finger import (
+    Z_UP,
     FingerSpec,
     Pose,
     fingertip_frame,
@@ -34,7 +35,7 @@ from paperviz.hand.finger import (
     in_joint_limits,
     solve_ik,
 )
-from paperviz.hand.grasp import SPONGE_PAD, PadSpec, Pinch, PushContact, pad_particles, span_pulls
+from paperviz.hand.grasp import SPONGE_PAD, PadSpec, pad_particles
 from paperviz.hand.pd import ARM_BANDWIDTH_RAD_S, FINGER_BANDWIDTH_RAD_S, JointServo, JointSet, PDGains
 from paperviz.paper.model import SheetModel
 from paperviz.paper.spec import PaperSpec, paper_preset
@@ -279,6 +280,19 @@ class Rig:
         hand = self.hand_pose(a)
         return tuple(fingertip_frame(f, a[self.finger_slice(i)], hand) for i, f in enumerate(self.fingers))
 
+    def finger_points(self, q: np.ndarray | None = None) -> np.ndarray:
+        """(F, 3, 3) world positions (m) of every finger's joint 0, joint 1 and fingertip at
+        the joint angles q: the two links, enough to draw the hand."""
+        a = self._q(q)
+        hand = self.hand_pose(a)
+        out = np.empty((len(self.fingers), 3, 3))
+        for i, f in enumerate(self.fingers):
+            q0 = a[2 * i]
+            base = np.asarray(f.base)
+            elbow = base + f.link_lengths_m[0] * (math.cos(q0) * np.asarray(f.forward) + math.sin(q0) * Z_UP)
+            out[i] = hand.apply(np.stack([base, elbow, fingertip_home(f, a[self.finger_slice(i)])]))
+        return out
+
     def finger_ik(self, i: int, target: np.ndarray, q: np.ndarray | None = None, elbow: int | None = None) -> np.ndarray:
         """(2,) joint angles putting finger i's pad at target (3,) with the arm as in q.
 
@@ -317,50 +331,6 @@ class Rig:
         if not self.jig:
             return np.zeros(0, dtype=np.int32)
         return np.unique(np.concatenate([j.particles(model) for j in self.jig])).astype(np.int32)
-
-    def pinches(self, model: SheetModel, sheet_q: np.ndarray, q: np.ndarray | None = None, **kw: object) -> dict[int, Pinch]:
-        """Close every pinching finger on the sheet at positions sheet_q (N, 3): index → Pinch.
-
-        The particles are the ones under each pad at home (pad_particles); keywords go to Pinch.
-        """
-        ids = self.pad_particles(model)
-        poses = self.pad_poses(q)
-        return {
-            i: Pinch(self.fingers[i].name, self.pads[i], ids[i], poses[i], sheet_q, **kw)  # type: ignore[arg-type]
-            for i, role in enumerate(self.roles)
-            if role == "pinch"
-        }
-
-    def grip_pulls(self, model: SheetModel, pinches: dict[int, Pinch], poses: tuple[Pose, ...]) -> dict[int, np.ndarray]:
-        """(3,) pull (N) on each held pinch from overstretching the sheet between the grips.
-
-        span_pulls over every held pinch (at its pad pose in poses) and the jig (a rigid grip
-        at its rest place). Compare the pull's part along the pad with the pinch's friction
-        limit: pinch.check_slip(t, grasp.tangential_force(pull, pose.normal)).
-        """
-        keys = [i for i, p in pinches.items() if p.held]
-        rest = [pinches[i].rest_centre(model) for i in keys]
-        now = [pinches[i].centre(poses[i]) for i in keys]
-        k = [pinches[i].stiffness_n_m for i in keys]
-        jig = self.jig_particles(model)
-        if len(jig):
-            centre = model.particle_q_rest[jig].mean(axis=0)
-            rest.append(centre)
-            now.append(centre)
-            k.append(np.inf)
-        if not keys:
-            return {}
-        pulls = span_pulls(np.array(rest), np.array(now), np.array(k))
-        return {i: pulls[j] for j, i in enumerate(keys)}
-
-    def push_contacts(self, q: np.ndarray | None = None, particle_radius_m: float = 0.0) -> dict[int, PushContact]:
-        """A PushContact for every pushing finger at the joint angles q: index → contact."""
-        poses = self.pad_poses(q)
-        return {
-            i: PushContact(self.fingers[i].name, self.pads[i], poses[i], particle_radius_m=particle_radius_m)
-            for i, r in enumerate(self.roles)
-            if r == "push"
-        }
 
 
 # ----------------------------------------------------------------------------- presets

@@ -1,10 +1,12 @@
 """Record a trial as it runs: every TrialFrame becomes messages of the log format.
 
-Per vision frame (500 fps by default): edge curvature, phase and shape. At lower rates
-(RecordOptions): the sheet state and the joints (state_hz), the camera image, stored
-smaller than the vision ran at, with its dot and spline annotations in the stored image's
-pixels, and the poses (`/tf`) with it (image_fps). On change: events (phase switches, triggers, shape changes, creases, slips). At the
-end: the outcome. The rates and the image size are in the metadata.
+The recorder reads the trial's setup (for the metadata), its frames and its result, never
+the running trial. Per camera frame (500 fps by default): edge curvature, phase and shape.
+At lower rates (RecordOptions): the sheet state and the joints (state_hz), the camera
+image, stored smaller than the vision ran at, with its dot and spline annotations in the
+stored image's pixels, and the poses (`/tf`) with it (image_fps). As they happen: the
+frames' events (phase switches, trigger firings, shape changes, creases, slips). At the end:
+the outcome. The rates and the image size are in the metadata.
 """
 
 from __future__ import annotations
@@ -58,6 +60,9 @@ GREEN = {"r": 0.1, "g": 0.85, "b": 0.2, "a": 1.0}
 RED = {"r": 0.95, "g": 0.2, "b": 0.1, "a": 1.0}
 BLUE = {"r": 0.2, "g": 0.5, "b": 1.0, "a": 1.0}
 CLEAR = {"r": 0.0, "g": 0.0, "b": 0.0, "a": 0.0}
+# A trial event's kind → (level, name) of its /events log entry.
+EVENT_LOG = {"switch": ("info", "program"), "trigger": ("info", "trigger"), "shape": ("info", "shape"),
+             "crease": ("error", "crease"), "slip": ("warning", "slip")}
 
 
 def quaternion(rotation: np.ndarray) -> dict:
@@ -77,39 +82,38 @@ def _transform(ns: int, parent: str, child: str, pose: Pose) -> dict:
 
 
 class TrialRecorder:
-    """Writes one trial's log. Call frame() for every TrialFrame, then finish(result)."""
+    """Writes one trial's log: TrialRecorder(trial.setup, path), frame() for every TrialFrame,
+    then finish(result)."""
 
-    def __init__(self, trial, path: str | Path, options: RecordOptions = RecordOptions()) -> None:
-        self.trial = trial
+    def __init__(self, setup, path: str | Path, options: RecordOptions = RecordOptions()) -> None:
+        self.setup = setup
         self.options = options
-        height, width = trial.camera.frame_shape
+        config = setup.config
+        height, width = setup.frame_shape
         self.vision_size = (int(width), int(height))
         self.image_size = tuple(max(1, int(round(s * options.image_scale))) for s in self.vision_size)
         metadata = {
-            "config": asdict(trial.config),
-            "seed": str(trial.config.seed),
-            "scenario": trial.config.scenario,
-            "trigger": trial.config.trigger,
-            "paper": trial.config.paper,
-            "grid": [trial.model.nx, trial.model.ny],
-            "sheet_size_m": [trial.spec.size_x_m, trial.spec.size_y_m],
-            "vision_fps": str(trial.config.fps),
+            "config": asdict(config),
+            "seed": str(config.seed),
+            "scenario": config.scenario,
+            "trigger": config.trigger,
+            "paper": config.paper,
+            "program": setup.program.name,
+            "grid": [setup.model.nx, setup.model.ny],
+            "sheet_size_m": [setup.spec.size_x_m, setup.spec.size_y_m],
+            "vision_fps": str(config.fps),
             "vision_size_px": list(self.vision_size),
             "image_fps": str(options.image_fps),
             "image_size_px": list(self.image_size),
             "image_format": options.image_format,
             "state_hz": str(options.state_hz),
-            "joint_names": list(trial.drive.joint_names),
-            "camera_position_m": np.asarray(trial.camera.pose.position).tolist(),
+            "joint_names": list(setup.joint_names),
+            "camera_position_m": np.asarray(setup.camera.pose.position).tolist(),
         }
         self.writer = LogWriter(path, metadata, source="simulator")
         self._next_image = 0.0
         self._next_state = 0.0
         self._next_flush = options.flush_every_s
-        self._switches = 0
-        self._creases = 0
-        self._slips = 0
-        self._shape: str | None = None
         self._own_renderer: FrameRenderer | None = None
 
     # -- per frame
@@ -117,35 +121,36 @@ class TrialRecorder:
     def frame(self, f) -> None:
         ns = seconds_to_ns(f.time_s)
         w = self.writer
-        self._vision(ns, f)
+        if f.camera:
+            self._vision(ns, f)
         if f.time_s + 1e-9 >= self._next_state:
             self._next_state += 1.0 / self.options.state_hz
             self._sheet(ns, f.particle_q)
-            self._joints(ns)
-        if f.time_s + 1e-9 >= self._next_image:
+            self._joints(ns, f.joints)
+        if f.camera and f.time_s + 1e-9 >= self._next_image:
             self._next_image += 1.0 / self.options.image_fps
-            self._poses(ns)
+            self._poses(ns, f.pads)
             frame = f.frame
             if frame is None:  # open loop: vision rendered nothing; draw it with our own noise
-                frame = self._renderer().render(f.particle_q, self.trial.occluders(f.time_s))
+                frame = self._renderer().render(f.particle_q, f.occluders)
             self._image(ns, frame, f.vision)
-        self._events(ns, f)
+        self._events(ns, f.events)
         if f.time_s + 1e-9 >= self._next_flush:
             self._next_flush += self.options.flush_every_s
             w.flush()
-        w.write("/trial/phase", ns, {
-            "phase": f.phase,
-            "shape": f.vision.shape if f.vision is not None else None,
-            "shape_is_held": bool(f.vision.shape_is_held) if f.vision is not None else False,
-            "true_shape": f.shape,
-        })
+        if f.camera:
+            w.write("/trial/phase", ns, {
+                "phase": f.phase,
+                "shape": f.vision.shape if f.vision is not None else None,
+                "shape_is_held": bool(f.vision.shape_is_held) if f.vision is not None else False,
+                "true_shape": f.shape,
+            })
 
-    def _joints(self, ns: int) -> None:
-        d = self.trial.drive
-        q, qd, e = d.q, d.qd, d.effort
+    def _joints(self, ns: int, joints) -> None:
+        q, qd, e = joints.position, joints.velocity, joints.effort
         self.writer.write("/hand/joints", ns, {"timestamp": time_of(ns), "joints": [
             {"name": n, "position": float(q[i]), "velocity": float(qd[i]), "effort": float(e[i])}
-            for i, n in enumerate(d.joint_names)
+            for i, n in enumerate(joints.names)
         ]})
 
     def _vision(self, ns: int, f) -> None:
@@ -160,17 +165,17 @@ class TrialRecorder:
     def _sheet(self, ns: int, q: np.ndarray) -> None:
         data = np.ascontiguousarray(q, dtype="<f4").tobytes()
         self.writer.write("/sheet/state", ns, {
-            "grid": [self.trial.model.nx, self.trial.model.ny],
+            "grid": [self.setup.model.nx, self.setup.model.ny],
             "encoding": "float32-le-base64",
             "positions": base64.b64encode(data).decode(),
         })
 
-    def _poses(self, ns: int) -> None:
-        cam = self.trial.camera.pose
+    def _poses(self, ns: int, pads) -> None:
+        cam = self.setup.camera.pose
         # The camera frame: rows of `rotation` are its axes in the world, so its frame's
         # rotation (columns = axes) is the transpose.
         transforms = [_transform(ns, "world", "camera", Pose(np.asarray(cam.rotation).T, np.asarray(cam.position)))]
-        for name, pose in self.trial.drive.pad_poses().items():
+        for name, pose in pads.items():
             transforms.append(_transform(ns, "world", f"pad/{name}", pose))
         self.writer.write("/tf", ns, {"transforms": transforms})
 
@@ -191,8 +196,8 @@ class TrialRecorder:
     def _renderer(self) -> FrameRenderer:
         """A renderer of our own, so recording never draws from the trial's noise."""
         if self._own_renderer is None:
-            t = self.trial
-            self._own_renderer = FrameRenderer(t.model, t.camera, t.layouts, t.renderer.options, seed=t.config.seed)
+            s = self.setup
+            self._own_renderer = FrameRenderer(s.model, s.camera, s.layouts, s.render_options, seed=s.config.seed)
         return self._own_renderer
 
     def _annotations(self, ns: int, vision) -> dict:
@@ -209,25 +214,14 @@ class TrialRecorder:
                               "outline_colors": [], "fill_color": CLEAR, "thickness": 2.0})
         return {"circles": circles, "points": lines, "texts": []}
 
-    def _events(self, ns: int, f) -> None:
-        trial = self.trial
-        for s in trial.runner.switches[self._switches:]:
-            self._log(ns, "info", f"phase {s.phase} ended at {s.time_s:.3f} s ({s.reason})", "program")
-            if s.reason in ("trigger", "open-loop", "timeout"):
-                phase = next((p for p in trial.program.phases if p.name == s.phase), None)
-                edge = phase.exit.edge if phase is not None else None
-                self.writer.write("/trial/trigger", ns, {"phase": s.phase, "edge": edge, "reason": s.reason,
-                                                         "time_s": float(s.time_s)})
-        self._switches = len(trial.runner.switches)
-        for c in trial.creases.events[self._creases:]:
-            self._log(ns, "error", f"crease at ({c.x_m:.3f}, {c.y_m:.3f}) m, fold {c.angle_rad:.2f} rad", "crease")
-        self._creases = len(trial.creases.events)
-        for s in trial.slips[self._slips:]:
-            self._log(ns, "warning", f"the {s.pad} pad slipped at {s.time_s:.3f} s ({s.force_n:.1f} N > {s.limit_n:.1f} N)", "slip")
-        self._slips = len(trial.slips)
-        if f.shape != self._shape:
-            self._log(ns, "info", f"shape {f.shape}", "shape")
-            self._shape = f.shape
+    def _events(self, ns: int, events) -> None:
+        for e in events:
+            level, name = EVENT_LOG[e.kind]
+            self._log(ns, level, e.message, name)
+            d = e.detail
+            if e.kind == "switch" and d["reason"] in ("trigger", "open-loop", "timeout"):
+                self.writer.write("/trial/trigger", ns, {"phase": d["phase"], "edge": d["edge"], "reason": d["reason"],
+                                                         "time_s": float(e.time_s)})
 
     def _log(self, ns: int, level: str, message: str, name: str) -> None:
         self.writer.write("/events", ns, {"timestamp": time_of(ns), "level": LOG_LEVELS[level], "message": message,

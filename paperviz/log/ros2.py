@@ -37,6 +37,7 @@ from paperviz.log.messages import vision_edges
 from paperviz.log.schema import time_of
 from paperviz.log.writer import LogWriter, partial_path
 from paperviz.paper.spec import PRESETS
+from paperviz.trial_setup import calibration_for
 from paperviz.vision.pipeline import Calibration, VisionPipeline, VisionResult
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -441,10 +442,8 @@ class VisionSetup:
             raise InvalidParameter("paper", self.paper, "one of " + ", ".join(PRESETS))
 
     def calibration(self) -> Calibration:
-        """The calibration of a fresh trial of this scenario and paper (its sheet at rest)."""
-        from paperviz.trial import Trial, TrialConfig  # trial imports the log package: import it late
-
-        return Trial(TrialConfig(scenario=self.scenario, paper=self.paper)).pipeline.calibration  # type: ignore[arg-type]
+        """The calibration a trial of this scenario and paper uses (trial_setup.calibration_for)."""
+        return calibration_for(self.scenario, self.paper)
 
 
 @dataclass(frozen=True)

@@ -78,3 +78,27 @@ class GripControl:
     def targets(self, t: float) -> np.ndarray:
         """(P, 3) positions the gripped particles must have at time t (s)."""
         return self.trajectory.at(t)
+
+
+class StepGrip:
+    """One time step's grip: particle_ids (P,) int32 moving linearly from positions_from
+    (P, 3) at t0_s to positions_to (P, 3) at t1_s — what a closed-loop runner hands the
+    solver each step (the same interface as GripControl, without re-validating the ids 1000
+    times a second: the runner checks them once with `GripControl`)."""
+
+    __slots__ = ("particle_ids", "t0_s", "t1_s", "positions_from", "positions_to")
+
+    def __init__(self, particle_ids: np.ndarray, t0_s: float, t1_s: float, positions_from: np.ndarray,
+                 positions_to: np.ndarray) -> None:
+        self.particle_ids = particle_ids
+        self.t0_s, self.t1_s = t0_s, t1_s
+        self.positions_from, self.positions_to = positions_from, positions_to
+
+    def targets(self, t: float) -> np.ndarray:
+        """(P, 3) positions at time t (s), held outside [t0_s, t1_s]."""
+        if t <= self.t0_s:
+            return self.positions_from
+        if t >= self.t1_s:
+            return self.positions_to
+        u = (t - self.t0_s) / (self.t1_s - self.t0_s)
+        return (1.0 - u) * self.positions_from + u * self.positions_to

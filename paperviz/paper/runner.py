@@ -54,18 +54,51 @@ class SheetRun:
 def shape_changes(samples: list[tuple[float, str]], min_dwell_s: float = MIN_DWELL_S) -> list[tuple[str, float]]:
     """(shape, start time) of each run of (time, shape) samples lasting ≥ min_dwell_s; the last
     run always counts, and neighbours that become equal once transients go are merged."""
-    runs: list[list] = []  # [shape, start, end]
+    runs = ShapeRuns(min_dwell_s)
     for t, shape in samples:
-        if runs and runs[-1][0] == shape:
-            runs[-1][2] = t
+        runs.add(t, shape)
+    return runs.changes()
+
+
+class ShapeRuns:
+    """shape_changes of samples fed one at a time, in memory that grows with the shapes kept,
+    not with the samples (a closed-loop trial adds one every millisecond)."""
+
+    def __init__(self, min_dwell_s: float = MIN_DWELL_S) -> None:
+        self.min_dwell_s = min_dwell_s
+        self._kept: list[tuple[str, float]] = []  # merged runs that lasted long enough
+        self._current: list | None = None  # [shape, start, end] of the run going on
+        self.last_time_s: float | None = None
+        self.last_not_a_s: float | None = None  # the latest sample that was not shape A
+
+    def add(self, time_s: float, shape: str) -> None:
+        cur = self._current
+        if cur is not None and cur[0] == shape:
+            cur[2] = time_s
         else:
-            runs.append([shape, t, t])
-    kept = [r for i, r in enumerate(runs) if r[2] - r[1] >= min_dwell_s or i == len(runs) - 1]
-    out: list[tuple[str, float]] = []
-    for shape, start, _end in kept:
-        if not out or out[-1][0] != shape:
-            out.append((shape, start))
-    return out
+            if cur is not None and cur[2] - cur[1] >= self.min_dwell_s:
+                self._keep(cur[0], cur[1])
+            self._current = [shape, time_s, time_s]
+        self.last_time_s = time_s
+        if shape != "A":
+            self.last_not_a_s = time_s
+
+    def _keep(self, shape: str, start: float) -> None:
+        if not self._kept or self._kept[-1][0] != shape:
+            self._kept.append((shape, start))
+
+    def changes(self) -> list[tuple[str, float]]:
+        out = list(self._kept)
+        cur = self._current
+        if cur is not None and (not out or out[-1][0] != cur[0]):
+            out.append((cur[0], cur[1]))
+        return out
+
+    def held_a_since(self, time_s: float) -> bool:
+        """True when there are samples at or after time_s and every one of them is shape A."""
+        if self.last_time_s is None or self.last_time_s < time_s:
+            return False
+        return self.last_not_a_s is None or self.last_not_a_s < time_s
 
 
 def simulate(

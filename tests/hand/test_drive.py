@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from paperviz.control.scripted import TwoHandPads
+from paperviz.hand.grip import TwoHandPads
 from paperviz.errors import InvalidParameter
 from paperviz.hand.drive import WRIST_FIGURES, OneHandDrive, TwoHandDrive
 from paperviz.hand.finger import HIGH_SPEED_FINGER

@@ -7,11 +7,9 @@ import pytest
 
 from paperviz.errors import InvalidParameter
 from paperviz.hand.finger import fingertip, in_joint_limits
-from paperviz.hand.grasp import combine_holds, pad_footprint_xy, tangential_force
-from paperviz.hand.pd import Trajectory
+from paperviz.hand.grasp import pad_footprint_xy
 from paperviz.hand.rig import RIG_PRESETS, Rig, rig_preset
-from paperviz.paper import SheetState, build_model, paper_preset
-from paperviz.paper.solver import step
+from paperviz.paper import build_model, paper_preset
 
 SHEETS = [(p, rotated) for p in ("A4", "A5", "B5", "Letter") for rotated in (False, True)]
 
@@ -132,63 +130,14 @@ def test_the_rig_servo_moves_every_joint_in_realistic_time():
     np.testing.assert_allclose(servo.q, target, atol=2e-3)
 
 
-def test_one_handed_corners_hold_while_the_middle_finger_pushes_the_edge_up():
-    """The rig's own pieces, stepped as a trial runner would, lock α convex up."""
-    spec = paper_preset("A4")
-    rig = rig_preset("one-handed", spec)
-    model = build_model(spec)
-    state = SheetState.rest(model)
-    servo = rig.servo()
-    pinches = rig.pinches(model, state.particle_q)
-    pushes = rig.push_contacts()
-    # The middle pad rises 12 mm over 60 ms; the corner fingers and the arm stay.
-    mid = 1
-    raised = rig.pad_pose(None, mid).translation + [0.0, 0.0, 0.012]
-    goal = rig.home()
-    goal[rig.finger_slice(mid)] = rig.finger_ik(mid, raised)
-    plan = Trajectory(np.array([0.0, 0.06]), np.stack([rig.home(), goal]))
-    edge = model.edge_alpha(0)
-    poses = rig.pad_poses(servo.q)
-    dt = spec.dt_s
-    for _ in range(200):
-        t = state.time_s
-        servo.step(plan.at(t + dt), dt, plan.velocity(t))
-        after = rig.pad_poses(servo.q)
-        holds = [(p.particle_ids, p.targets(poses[i]), p.targets(after[i])) for i, p in pinches.items()]
-        step(model, state, state, combine_holds(t, dt, holds))
-        for i, contact in pushes.items():
-            contact.move_to(after[i], dt)
-            contact.resolve(state.particle_q, state.particle_qd, dt)
-            assert not np.any(contact.inside(state.particle_q))
-        poses = after
-    z = state.particle_q[edge, 2]
-    middle = z[len(edge) // 2]
-    assert middle > 0.008  # lifted by the pad
-    assert middle > z[0] + 0.008 and middle > z[-1] + 0.008  # α convex toward +z between the held corners
-    for i, p in pinches.items():
-        np.testing.assert_allclose(state.particle_q[p.particle_ids], p.targets(poses[i]), atol=1e-12)
-
-
-def test_pulling_a_finger_away_from_the_jig_loads_its_sponge_until_it_slips():
-    spec = paper_preset("A4")
-    rig = rig_preset("two-handed-jig", spec)
-    model = build_model(spec)
-    pinches = rig.pinches(model, model.particle_q_rest)
-    outer = rig.finger_index("right-outer")
-    home = rig.home()
-    assert all(np.allclose(f, 0.0) for f in rig.grip_pulls(model, pinches, rig.pad_poses(home)).values())
-    pulls = {}
-    for over in (0.001, 0.002, 0.006):
-        q = home.copy()
-        q[rig.finger_slice(outer)] = rig.finger_ik(outer, rig.pad_pose(home, outer).translation + [over, 0.0, 0.0])
-        poses = rig.pad_poses(q)
-        pull = rig.grip_pulls(model, pinches, poses)[outer]
-        assert pull[0] < 0  # the sheet pulls the pad back toward the jig
-        pulls[over] = tangential_force(pull, poses[outer].normal)
-    assert pulls[0.002] == pytest.approx(2 * pulls[0.001], rel=0.05)  # an elastic sponge
-    limit = pinches[outer].friction_limit_n
-    assert pulls[0.002] < limit < pulls[0.006]
-    assert pinches[outer].check_slip(1.0, pulls[0.002]) is False
-    assert pinches[outer].check_slip(1.001, pulls[0.006]) is True
-    assert pinches[outer].slip.pad == "right-outer"
-    assert outer not in rig.grip_pulls(model, pinches, rig.pad_poses(home))  # released: no longer loaded
+@pytest.mark.parametrize("name", RIG_PRESETS)
+def test_finger_points_are_the_two_links_ending_at_each_pad(name):
+    rig = rig_preset(name, paper_preset("A4"))
+    q = rig.home() + 0.1
+    points = rig.finger_points(q)
+    assert points.shape == (len(rig.fingers), 3, 3)
+    for i, (finger, pose) in enumerate(zip(rig.fingers, rig.pad_poses(q))):
+        base, elbow, tip = points[i]
+        np.testing.assert_allclose(tip, pose.translation, atol=1e-12)
+        l1, l2 = finger.link_lengths_m
+        assert np.linalg.norm(elbow - base) == pytest.approx(l1) and np.linalg.norm(tip - elbow) == pytest.approx(l2)

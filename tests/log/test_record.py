@@ -80,7 +80,8 @@ def test_the_sheet_state_decodes_to_the_simulated_positions(recorded):
     path, trial, _ = recorded
     last = list(LogReader(path).messages("/sheet/state"))[-1].data
     q = np.frombuffer(base64.b64decode(last["positions"]), dtype="<f4").reshape(-1, 3)
-    assert last["grid"] == [trial.model.nx, trial.model.ny] and len(q) == trial.model.particle_count
+    model = trial.setup.model
+    assert last["grid"] == [model.nx, model.ny] and len(q) == model.particle_count
     np.testing.assert_allclose(q, trial.state.particle_q, atol=2e-3)  # the last stored state, ≤ 10 ms before the end
 
 
@@ -136,7 +137,7 @@ def test_joint_states_name_every_joint_of_the_rig_and_move(recorded):
     path, trial, _ = recorded
     states = [m.data for m in LogReader(path).messages("/hand/joints")]
     names = [j["name"] for j in states[0]["joints"]]
-    assert names == list(trial.drive.joint_names) and "arm" in names and "middle/0" in names
+    assert names == list(trial.setup.joint_names) and "arm" in names and "middle/0" in names
     arm = np.array([next(j["position"] for j in s["joints"] if j["name"] == "arm") for s in states])
     assert arm.max() == pytest.approx(0.4, abs=0.05) and arm.min() < -0.3  # swing up, then down
 

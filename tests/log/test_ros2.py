@@ -92,12 +92,12 @@ def pattern(h: int = 48, w: int = 64, channels: int = 0, dtype=np.uint8) -> np.n
 def bent_sheet_frames(bend_rad: float, frames: int = 25) -> list[np.ndarray]:
     """Frames of the two-handed A4 trial's camera watching the sheet roll from flat until its
     α edge turns by bend_rad (> 0: convex toward the top side), rendered by FrameRenderer."""
-    from paperviz.trial import Trial, TrialConfig
+    from paperviz.trial_setup import TrialConfig, describe
     from paperviz.vision.render import FrameRenderer
 
-    trial = Trial(TrialConfig(scenario="two-handed", paper="A4"))
-    model = trial.model
-    renderer = FrameRenderer(model, trial.camera, trial.layouts)
+    setup = describe(TrialConfig(scenario="two-handed", paper="A4"))
+    model = setup.model
+    renderer = FrameRenderer(model, setup.camera, setup.layouts)
     out = []
     for i in range(frames):
         bend = bend_rad * i / (frames - 1)
@@ -431,13 +431,13 @@ def test_convert_with_a_scenario_adds_curvature(write_bag, tmp_path):
     assert "/vision/curvature 10" in result.stdout and "curvature added" in result.stdout
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--joints-topic", "/nowhere"], ["/nowhere", "not in the bag"]),
-    (["--scenario", "sideways"], ["scenario", "two-handed"]),
+@pytest.mark.parametrize("args, words, code", [
+    (["--joints-topic", "/nowhere"], ["/nowhere", "not in the bag"], 1),  # the bag lacks it: exit 1
+    (["--scenario", "sideways"], ["scenario", "two-handed"], 2),  # a bad value whatever the bag: exit 2
 ])
-def test_convert_with_bad_options_fails_with_one_line(two_arms_bag, tmp_path, args, words):
+def test_convert_with_bad_options_fails_with_one_line(two_arms_bag, tmp_path, args, words, code):
     result = runner.invoke(app, ["convert", str(two_arms_bag), str(tmp_path / "out.mcap"), *args])
-    assert result.exit_code == 1
+    assert result.exit_code == code
     (line,) = result.stderr.strip().splitlines()
     assert line.startswith("error: ") and all(w in line for w in words)
 

@@ -1,0 +1,190 @@
+"""What a trial is before it starts: its parameters, and the rig, camera and calibration they give.
+
+`TrialConfig` holds a trial's parameters (the `paperviz run` options); `TrialSetup` is the
+frozen description built from them: the sheet (spec, model), the operation's program, the
+hand (rig, grip geometry), the camera with its marker layouts, render options and the
+vision calibration. A consumer of a trial's frames (the recorder, the live demo) reads the
+setup and the frames, never the running trial. `calibration_for` gives the calibration
+alone (the ROS 2 import uses it for recorded frames).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from paperviz.control.operations import operation
+from paperviz.control.program import Program, TriggerMode
+from paperviz.errors import InvalidParameter
+from paperviz.hand.grip import OneHandFingers, TwoHandPads
+from paperviz.hand.rig import Rig, rig_preset
+from paperviz.paper.control import GripControl, Keyframes
+from paperviz.paper.model import SheetModel, build_model
+from paperviz.paper.solver import step
+from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
+from paperviz.paper.state import SheetState
+from paperviz.vision.camera import Camera, CameraPose, camera_preset
+from paperviz.vision.markers import MARKER_PRESETS, MarkerLayout
+from paperviz.vision.pipeline import Calibration, calibrate
+from paperviz.vision.render import RenderOptions
+
+Scenario = Literal["two-handed", "one-handed"]
+SCENARIOS = ("two-handed", "one-handed")
+TRIGGER_MODES = ("vision", "open-loop", "oracle")
+REFERENCE_SHEET_M = 0.18  # the camera presets frame the seed paper's 18 cm sheet
+HANGING_SETTLE_S = 0.5  # the one-handed calibration pose: the sheet settled this long in the grip
+# The hand's joints take a few ms to follow a switch, so the triggers fire that much ahead
+# of the straight edge by extrapolating its bend (TriggerSettings.lead_s); tuned on A4.
+TRIGGER_LEAD_S = {"two-handed": 0.008, "one-handed": 0.004}
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """scenario, trigger mode, paper preset and seed; fps of the camera; camera noise (σ grey
+    levels); stiffness_factor scales the bending rigidity; grip_offset_m shifts the grip along
+    the gripped edge; orientation "short"/"long": which edge lies along x (α)."""
+
+    scenario: Scenario = "two-handed"
+    trigger: TriggerMode = "vision"
+    paper: str = "A4"
+    seed: int = 0
+    fps: float = 500.0
+    noise_sigma: float = 0.0
+    stiffness_factor: float = 1.0
+    orientation: Literal["short", "long"] | None = None  # None: short for two hands, long for one
+    grip_offset_m: float = 0.0  # the whole grip shifted along the gripped edge (x)
+    occlusion: tuple[float, float] | None = None  # (start s, duration s): a finger hides a dot
+    occluded_marker: int = 1
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise InvalidParameter("scenario", self.scenario, "'two-handed' or 'one-handed'")
+        if self.trigger not in TRIGGER_MODES:
+            raise InvalidParameter("trigger", self.trigger, "'vision', 'open-loop' or 'oracle'")
+        if self.paper not in PRESETS:
+            raise InvalidParameter("paper", self.paper, "one of " + ", ".join(PRESETS))
+        if not 50.0 <= self.fps <= 1000.0:
+            raise InvalidParameter("fps", self.fps, "a frame rate from 50 to 1000 frames/s")
+        if self.occlusion is not None and not (self.occlusion[0] >= 0 and self.occlusion[1] > 0):
+            raise InvalidParameter("occlusion", self.occlusion, "(start ≥ 0 s, duration > 0 s)")
+        if self.orientation not in (None, "short", "long"):
+            raise InvalidParameter("orientation", self.orientation, "'short' or 'long'")
+
+    @property
+    def grip_orientation(self) -> str:
+        """Which edge lies along x (α): the two hands hold A4's long sides, bending its short
+        edge (the seed paper's experiment); one hand holds the long edge."""
+        if self.orientation is not None:
+            return self.orientation
+        return "short" if self.scenario == "two-handed" else "long"
+
+    def spec(self) -> PaperSpec:
+        spec = paper_preset(self.paper)
+        if spec.bending_model != "physical":
+            spec = spec.with_(bending_model="physical", iterations=1, substeps=0)
+        if self.grip_orientation == "long":
+            spec = spec.rotated()
+        return spec.with_(bending_rigidity_nm=spec.bending_rigidity_nm * self.stiffness_factor)
+
+
+def scaled_camera(preset: str, spec: PaperSpec) -> Camera:
+    """The preset camera moved out in proportion to the sheet, so it frames it the same way."""
+    cam = camera_preset(preset)
+    k = max(spec.size_x_m, spec.size_y_m) / REFERENCE_SHEET_M
+    eye = cam.eye * k
+    target = eye + cam.pose.optical_axis
+    return replace(cam, pose=CameraPose.look_at(eye, target))
+
+
+def trial_grip(scenario: str, model: SheetModel) -> TwoHandPads | OneHandFingers:
+    """The particles a trial's hand holds: two hands the middle half of each β edge
+    (narrower pads let A4's long flaps fold), one hand three fingers on the α edge."""
+    if scenario == "two-handed":
+        return TwoHandPads.on(model, 2, max(3, model.ny // 2))
+    return OneHandFingers.on(model)
+
+
+def hanging_reference(model: SheetModel, grip: OneHandFingers) -> np.ndarray:
+    """(N, 3) the sheet settled in the one-handed grip: the pose the camera is calibrated on."""
+    state = SheetState.rest(model)
+    held = grip.targets(0.0, 0.0)
+    control = GripControl(grip.ids, Keyframes(np.zeros(1), held[None]))
+    for _ in range(int(HANGING_SETTLE_S / model.spec.dt_s)):
+        step(model, state, state, control)
+    return state.particle_q.copy()
+
+
+def _calibration(scenario: str, model: SheetModel, grip, camera: Camera, layouts) -> Calibration:
+    reference = hanging_reference(model, grip) if scenario == "one-handed" else None
+    return calibrate(model, camera, layouts, reference)
+
+
+def calibration_for(scenario: str, paper: str, orientation: str | None = None) -> Calibration:
+    """The vision calibration a trial of this scenario and paper uses (its camera preset moved
+    out for the paper, its marker layout, one-handed: the hanging sheet as reference)."""
+    config = TrialConfig(scenario=scenario, paper=paper, orientation=orientation)  # type: ignore[arg-type]
+    spec = config.spec()
+    model = build_model(spec)
+    camera = scaled_camera(scenario, spec)
+    return _calibration(scenario, model, trial_grip(scenario, model), camera, MARKER_PRESETS[scenario])
+
+
+@dataclass(frozen=True, eq=False)
+class TrialSetup:
+    """The frozen description of one trial (see the module docstring).
+
+    joint_names: (J,) the hand's joints, in the order of every frame's joint arrays;
+    finger_names: (F,) the rig's fingers, in the order of every frame's finger links.
+    """
+
+    config: TrialConfig
+    spec: PaperSpec
+    model: SheetModel
+    program: Program
+    rig: Rig
+    grip: TwoHandPads | OneHandFingers
+    camera: Camera
+    layouts: tuple[MarkerLayout, ...]
+    render_options: RenderOptions
+    calibration: Calibration
+    joint_names: tuple[str, ...]
+
+    @property
+    def finger_names(self) -> tuple[str, ...]:
+        return self.rig.finger_names
+
+    @property
+    def held_ids(self) -> np.ndarray:
+        """(P,) int32 the particles the hand holds at the start."""
+        return self.grip.ids
+
+    @property
+    def frame_shape(self) -> tuple[int, int]:
+        """(H, W) pixels of the camera's frames."""
+        return self.camera.frame_shape
+
+
+def describe(config: TrialConfig, program: Program | None = None, joint_names: tuple[str, ...] = ()) -> TrialSetup:
+    """The setup of a trial of config; program: the phases to run (default: the operation's);
+    joint_names: the hand drive's joints (the trial fills them in once its drive exists)."""
+    spec = config.spec()
+    model = build_model(spec)
+    scenario = config.scenario
+    grip = trial_grip(scenario, model)
+    camera = scaled_camera(scenario, spec)
+    layouts = MARKER_PRESETS[scenario]
+    return TrialSetup(
+        config=config,
+        spec=spec,
+        model=model,
+        program=program if program is not None else operation(scenario, spec),
+        rig=rig_preset(scenario, spec),
+        grip=grip,
+        camera=camera,
+        layouts=layouts,
+        render_options=RenderOptions(noise_sigma=config.noise_sigma),
+        calibration=_calibration(scenario, model, grip, camera, layouts),
+        joint_names=joint_names,
+    )

@@ -1,0 +1,62 @@
+"""The grips trials hold the sheet by: where the held particles go for a pose, and when the pads slip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from paperviz.hand.grasp import SPONGE_PAD
+from paperviz.hand.grip import OneHandFingers, SlipWatch, TwoHandPads
+from paperviz.paper import build_model, paper_preset
+
+
+@pytest.fixture(scope="module")
+def a4():
+    return build_model(paper_preset("A4"))
+
+
+def test_two_hand_pads_hold_the_middle_rows_of_both_beta_edges_and_mirror(a4):
+    pads = TwoHandPads.on(a4, 2, a4.ny // 2)
+    rest = a4.particle_q_rest[pads.ids]
+    n = pads.n_left
+    assert np.all(rest[:n, 0] < 0) and np.all(rest[n:, 0] > 0) and len(pads.ids) == 2 * n
+    np.testing.assert_allclose(pads.held_positions({"inward_m": 0.0, "lift_m": 0.0, "tilt_rad": 0.0}), rest)
+    moved = pads.held_positions({"inward_m": 0.01, "lift_m": 0.002, "tilt_rad": 0.0})
+    np.testing.assert_allclose(moved[:n, 0] - rest[:n, 0], 0.01)
+    np.testing.assert_allclose(moved[n:, 0] - rest[n:, 0], -0.01)
+    np.testing.assert_allclose(moved[:, 2], 0.002)
+    # A positive tilt lifts the sheet where it leaves the pad: the inner column rises.
+    tilted = pads.held_positions({"inward_m": 0.0, "lift_m": 0.0, "tilt_rad": 0.3})
+    inner = rest[:n, 0] > rest[:n, 0].min()
+    assert np.all(tilted[:n][inner, 2] > 1e-3)
+
+
+def test_the_pads_slip_only_once_the_sheet_is_overstretched_past_friction(a4):
+    pads = TwoHandPads.on(a4, 2, a4.ny // 2)
+    watch = SlipWatch(pads, SPONGE_PAD)
+    pose = {"inward_m": 0.01, "lift_m": 0.0, "tilt_rad": 0.0}  # the hands closer: the sheet bends, slack
+    assert pads.pull_n(pads.held_positions(pose), SPONGE_PAD) == 0.0
+    assert watch.check(0.1, pads.held_positions(pose)) is None and watch.held_mask().all()
+    k_pair = SPONGE_PAD.shear_stiffness_n_m  # two faces a pad, two pads in series
+    just = SPONGE_PAD.friction_limit_n / k_pair
+    held = pads.held_positions({"inward_m": -0.9 * just / 2, "lift_m": 0.0, "tilt_rad": 0.0})
+    assert watch.check(0.2, held) is None
+    over = pads.held_positions({"inward_m": -1.2 * just / 2, "lift_m": 0.0, "tilt_rad": 0.0})
+    slip = watch.check(0.3, over)
+    assert slip is not None and slip.pad == "right" and slip.time_s == 0.3 and slip.force_n > slip.limit_n
+    mask = watch.held_mask()
+    assert mask[: pads.n_left].all() and not mask[pads.n_left:].any()  # the right hand let go
+    assert watch.check(0.4, over) is None  # once
+
+
+def test_one_hand_fingers_swing_about_the_arm_axis_and_push_the_middle_up(a4):
+    fingers = OneHandFingers.on(a4)
+    rest = a4.particle_q_rest[fingers.ids]
+    still = fingers.held_positions({"pitch_rad": 0.0, "middle_m": 0.0, "corners_m": 0.0})
+    np.testing.assert_allclose(still, rest)
+    up = fingers.held_positions({"pitch_rad": 0.3, "middle_m": 0.0, "corners_m": 0.0})
+    np.testing.assert_allclose(np.linalg.norm(up - fingers.pivot, axis=1), np.linalg.norm(rest - fingers.pivot, axis=1))
+    assert np.all(up[:, 2] > 0.05)
+    pushed = fingers.held_positions({"pitch_rad": 0.0, "middle_m": 0.01, "corners_m": 0.01})
+    np.testing.assert_allclose(pushed[fingers.middle, 2], 0.01)
+    np.testing.assert_allclose(pushed[~fingers.middle, 2], -0.01)
