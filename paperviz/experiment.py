@@ -13,10 +13,12 @@ import math
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Iterable
 
 import numpy as np
 
+from paperviz.errors import InvalidParameter, PaperVizError
 from paperviz.trial import TrialConfig, TrialResult, run_trial
 
 MODES = ("vision", "open-loop")
@@ -132,6 +134,35 @@ def summarise(outcomes: Iterable[Outcome]) -> dict:
             "by_paper": by_paper,
         }
     return out
+
+
+class ChartPathError(PaperVizError):
+    """The chart cannot be written at this path (its folder is missing or not writable, or
+    the path is a folder)."""
+
+    def __init__(self, path: str | Path, problem: str) -> None:
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+def check_plot_path(path: str | Path) -> Path:
+    """Raise before any trial runs if plot() could not write there: InvalidParameter for a
+    name without an extension matplotlib writes (.png, .pdf, .svg, …), ChartPathError for a
+    folder that is missing or not writable."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    p = Path(path)
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if p.suffix[1:].lower() not in formats:
+        raise InvalidParameter("plot", str(path), "a file name ending in ." + ", .".join(formats))
+    if not p.parent.is_dir():
+        raise ChartPathError(p, "its folder does not exist (create it first)")
+    if p.is_dir():
+        raise ChartPathError(p, "is a folder (give the chart a file name)")
+    if not os.access(p.parent, os.W_OK | os.X_OK):
+        raise ChartPathError(p, "cannot be written: its folder is not writable")
+    return p
 
 
 def plot(summary: dict, path: str) -> None:

@@ -29,6 +29,23 @@ def partial_path(path: str | Path) -> Path:
     return p.with_name(p.name + PARTIAL_SUFFIX)
 
 
+def check_path(path: str | Path) -> Path:
+    """The path a log can be written to, or the error that says why not, raised before
+    anything is created: a name ending in .mcap (InvalidParameter), in a folder that exists
+    and can be written, and neither it nor its .partial file a folder (LogError)."""
+    p = Path(path)
+    if p.suffix != ".mcap":
+        raise InvalidParameter("path", str(path), "a file name ending in .mcap")
+    if not p.parent.is_dir():
+        raise LogError(p, "its folder does not exist", "create it first")
+    for target in (p, partial_path(p)):
+        if target.is_dir():
+            raise LogError(target, "is a folder", "give the log a file name")
+    if not os.access(p.parent, os.W_OK | os.X_OK):
+        raise LogError(p, "cannot be written: its folder is not writable")
+    return p
+
+
 class LogWriter:
     """Messages in, an MCAP file out. Use as a context manager or call close().
 
@@ -42,11 +59,7 @@ class LogWriter:
                  chunk_bytes: int = CHUNK_BYTES, extra_topics: Mapping[str, Topic] | None = None) -> None:
         if source not in SOURCES:
             raise InvalidParameter("source", source, "'simulator' or 'hardware'")
-        self.path = Path(path)
-        if self.path.suffix != ".mcap":
-            raise InvalidParameter("path", str(path), "a file name ending in .mcap")
-        if not self.path.parent.is_dir():
-            raise LogError(self.path, "its folder does not exist", "create it first")
+        self.path = check_path(path)
         self.topics = {**TOPICS, **(extra_topics or {})}
         self.partial = partial_path(self.path)
         try:
