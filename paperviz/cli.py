@@ -1,20 +1,140 @@
-"""The `paperviz` command line: the library returns values, this module prints them."""
+"""The `paperviz` command line: the library returns values, this module prints them.
+
+Every mistake ends with one `error:` line on stderr, before any work, and the same kind of
+mistake exits with the same code in every subcommand (docs/cli.md):
+
+    0  done
+    1  an input that cannot be read, an output that cannot be written, or work that failed
+    2  a bad option or argument value, whatever the files hold (click's usage errors too)
+    3  `inspect`: a damaged file, partly recovered
+"""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import shlex
+from typing import IO, Any, Callable, NoReturn, Optional, TypeVar
 
 import typer
+from pydantic import ValidationError
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
-app = typer.Typer(help="paperviz: dynamic paper bending without creases, simulated and seen.", no_args_is_help=True)
-console = Console()
+from paperviz.run_options import OCCLUSION_RANGE, RunOptions, allowed, choices, field_errors
+
+FAILED_EXIT = 1  # an input that cannot be read, an output that cannot be written, work that failed
+USAGE_EXIT = 2  # a bad option or argument value
+RECOVERED_EXIT = 3  # `inspect`: a damaged file of which a part could be read
+PIPE_WIDTH = 10_000  # columns of a console that is not a terminal: lines as long as they need
+T = TypeVar("T")
+
+# Recent typer carries its own copy of click (typer._click): UsageError is BadParameter's base either way.
+_UsageError = typer.BadParameter.__mro__[1]
+
+
+class _Commands(TyperGroup):
+    """typer's own usage errors (a value that is not a number, an unknown option, a missing
+    argument) end like paperviz's: one `error:` line and exit 2, not a usage box."""
+
+    def make_context(self, info_name, args, parent=None, **extra):  # type: ignore[no-untyped-def]
+        with _usage_errors():
+            return super().make_context(info_name, args, parent, **extra)
+
+    def invoke(self, ctx):  # type: ignore[no-untyped-def]
+        with _usage_errors():
+            return super().invoke(ctx)
+
+
+@contextlib.contextmanager
+def _usage_errors():  # type: ignore[no-untyped-def]
+    try:
+        yield
+    except _UsageError as err:
+        if type(err).__name__ == "NoArgsIsHelpError":  # `paperviz` alone: the help, as typer shows it
+            raise
+        message = err.format_message()
+        _exit(USAGE_EXIT, message[:1].lower() + message[1:])
+
+
+# Plain help: typer's rich panels give every flag (--json, --help) a "<bool>" value it does not take.
+app = typer.Typer(help="paperviz: dynamic paper bending without creases, simulated and seen.", no_args_is_help=True,
+                  cls=_Commands, rich_markup_mode=None)
+
+
+def stdout_console(file: IO[str] | None = None) -> Console:
+    """Rich output to stdout (or file): at the terminal's width on a terminal; into a pipe or
+    a file, lines as long as they need, so no table is cut to 80 columns and no line wrapped."""
+    console = Console(file=file)
+    if console.is_terminal:
+        return console
+    return Console(file=file, width=PIPE_WIDTH, soft_wrap=True)
+
+
+def _exit(code: int, message: str) -> NoReturn:
+    typer.echo("error: " + " ".join(message.split()), err=True)
+    raise typer.Exit(code)
+
+
+def _fail(err: Exception) -> NoReturn:
+    """A library error: a bad value (InvalidParameter) exits 2, anything else 1."""
+    from paperviz.errors import InvalidParameter
+
+    _exit(USAGE_EXIT if isinstance(err, InvalidParameter) else FAILED_EXIT, str(err))
+
+
+def _flag(field: str) -> str:
+    return "--" + field.replace("_", "-")
+
+
+def _typed(value: object) -> str:
+    return shlex.join(value) if isinstance(value, (tuple, list)) else shlex.quote(str(value))
+
+
+def _run_options(values: dict[str, Any]) -> RunOptions:
+    """The options as typed (None: not given, the model's default), checked by RunOptions:
+    a bad value ends the command with one line per option, in the API's words, exit 2."""
+    given = {k: v for k, v in values.items() if v is not None}
+    try:
+        return RunOptions.from_text(given)
+    except ValidationError as exc:
+        for e in field_errors(exc):
+            typer.echo(f"error: {_flag(e['field'])} {_typed(given.get(e['field'], ''))}: {e['message']}", err=True)
+        raise typer.Exit(USAGE_EXIT) from None
+
+
+def _checked(flag: str, value: str, check: Callable[[str], T]) -> T:
+    """An output path checked before the work: a bad name exits 2, a folder that is missing
+    or a path that cannot be written 1; the line names the option."""
+    from paperviz.errors import InvalidParameter, PaperVizError
+
+    try:
+        return check(value)
+    except InvalidParameter as err:
+        _exit(USAGE_EXIT, f"{flag} {_typed(value)}: must be {err.allowed}")
+    except PaperVizError as err:
+        _exit(FAILED_EXIT, f"{flag} {err}")
+
+
+def _run_option(field: str) -> Any:
+    """A `paperviz run` option for a RunOptions field: the field's name in kebab case, its
+    description and range as the help, its default; the value stays text for RunOptions."""
+    info = RunOptions.model_fields[field]
+    if field == "occlusion":
+        metavar, extra = "START_S DURATION_S", f" Must be {OCCLUSION_RANGE}."
+    elif choices(field):
+        metavar, extra = "<" + "|".join(choices(field)) + ">", ""
+    else:
+        metavar, extra = f"<{getattr(info.annotation, '__name__', 'value')}>", f" Must be {allowed(field)}."
+    default = None if info.default is None else str(info.default)
+    return typer.Option(default, _flag(field), metavar=metavar, show_default=default is not None,
+                        help=f"{info.description}{extra}")
 
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: validate, demo, run, inspect, convert, experiment."""
+    """Subcommands: validate, demo, run, inspect, convert, experiment (docs/cli.md)."""
 
 
 @app.command()
@@ -22,6 +142,7 @@ def validate(as_json: bool = typer.Option(False, "--json", help="Print one JSON 
     """Compare the sheet model with beam theory: a clamped strip drooping under its own weight."""
     from paperviz.paper.validation import run_validation
 
+    console = stdout_console()
     cases = run_validation()
     if as_json:
         typer.echo(json.dumps({"cases": [c.to_dict() for c in cases]}))
@@ -39,25 +160,26 @@ def validate(as_json: bool = typer.Option(False, "--json", help="Print one JSON 
 def demo(
     scenario: str = typer.Option("staged", help="A scripted scenario: " + "two-handed: straight, precurve-up, "
                                  "precurve-down, direct, staged; one-handed: swing-fast, swing-slow."),
-    seed: int = typer.Option(0, help="Seed of the sheet's random imperfections."),
+    seed: str = typer.Option("0", metavar="<int>", help="Seed of the sheet's random imperfections. "
+                             f"Must be {allowed('seed')}."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Run one scripted control-point scenario headless and say what the sheet did."""
     from paperviz.control.scripted import ONE_HAND_SCRIPTS, TWO_HAND_SCRIPTS, run_one_hand, run_two_hand
     from paperviz.errors import PaperVizError
 
+    seed_n = _run_options({"seed": seed}).seed
     if scenario not in TWO_HAND_SCRIPTS and scenario not in ONE_HAND_SCRIPTS:
-        names = ", ".join([*TWO_HAND_SCRIPTS, *ONE_HAND_SCRIPTS])
-        typer.echo(f"error: unknown scenario {scenario!r}: choose one of {names}", err=True)
-        raise typer.Exit(2)
+        names = ", ".join(f"'{name}'" for name in [*TWO_HAND_SCRIPTS, *ONE_HAND_SCRIPTS])
+        _exit(USAGE_EXIT, f"--scenario {_typed(scenario)}: must be one of {names}")
+    console = stdout_console()
     table = TWO_HAND_SCRIPTS if scenario in TWO_HAND_SCRIPTS else ONE_HAND_SCRIPTS
     runner = run_two_hand if scenario in TWO_HAND_SCRIPTS else run_one_hand
     try:
-        with console.status(f"simulating {scenario}…", spinner="dots") if not as_json else _nothing():
-            result = runner(scenario, seed)
+        with console.status(f"simulating {scenario}…", spinner="dots") if not as_json else contextlib.nullcontext():
+            result = runner(scenario, seed_n)
     except PaperVizError as err:
-        typer.echo(f"error: {err}", err=True)
-        raise typer.Exit(2) from None
+        _fail(err)
     if as_json:
         typer.echo(json.dumps(result.to_dict()))
         return
@@ -78,39 +200,54 @@ def demo(
 
 @app.command()
 def run(
-    scenario: str = typer.Option("two-handed", help="two-handed or one-handed"),
-    trigger: str = typer.Option("vision", help="vision, open-loop or oracle"),
-    paper: str = typer.Option("A4", help="paper-sim, A4, A5, B5 or Letter"),
-    seed: int = typer.Option(0, help="Seed of the trial's randomness."),
-    as_json: bool = typer.Option(False, "--json", help="Print the result as one JSON object."),
-    record: str = typer.Option(None, "--record", help="Write the trial's log (MCAP) to this path."),
+    scenario: Optional[str] = _run_option("scenario"),
+    trigger: Optional[str] = _run_option("trigger"),
+    paper: Optional[str] = _run_option("paper"),
+    seed: Optional[str] = _run_option("seed"),
+    fps: Optional[str] = _run_option("fps"),
+    noise_sigma: Optional[str] = _run_option("noise_sigma"),
+    stiffness_factor: Optional[str] = _run_option("stiffness_factor"),
+    orientation: Optional[str] = _run_option("orientation"),
+    grip_offset_m: Optional[str] = _run_option("grip_offset_m"),
+    occlusion: Optional[tuple[str, str]] = _run_option("occlusion"),
+    occluded_marker: Optional[str] = _run_option("occluded_marker"),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as one JSON object (with \"log\": the "
+                                 "log's absolute path, when recorded)."),
+    record: Optional[str] = typer.Option(None, "--record", metavar="PATH", help="Write the trial's log (MCAP) "
+                                         "to this path (a .mcap file in a folder that exists)."),
 ) -> None:
-    """Run one trial: the sheet, the hand, the camera and the controller, closed loop."""
-    from paperviz.errors import PaperVizError
-    from paperviz.trial import TrialConfig, run_trial
+    """Run one trial: the sheet, the hand, the camera and the controller, closed loop.
 
+    The options are RunOptions' fields (paperviz/run_options.py), the HTTP API's names in
+    kebab case, checked with the same ranges and messages."""
+    typed = dict(locals())  # the options by their field names, before anything else is bound
+    from paperviz.errors import PaperVizError
+    from paperviz.log.writer import check_path
+    from paperviz.trial import run_trial
+
+    options = _run_options({name: typed[name] for name in RunOptions.model_fields})
+    log = _checked("--record", record, check_path).absolute() if record is not None else None
+    console = stdout_console()
+    config = options.to_config()
     try:
-        config = TrialConfig(scenario=scenario, trigger=trigger, paper=paper, seed=seed)  # type: ignore[arg-type]
-        with console.status(f"running a {scenario} trial ({trigger})…", spinner="dots") if not as_json else _nothing():
-            result = run_trial(config, record)
+        with console.status(f"running a {config.scenario} trial ({config.trigger})…", spinner="dots") \
+                if not as_json else contextlib.nullcontext():
+            result = run_trial(config, log)
     except PaperVizError as err:
-        typer.echo(f"error: {err}", err=True)
-        raise typer.Exit(2) from None
+        _fail(err)
     if as_json:
-        typer.echo(json.dumps(result.to_dict()))
+        typer.echo(json.dumps({**result.to_dict(), **({"log": str(log)} if log else {})}))
         return
     verdict = "[green]success[/green]" if result.success else f"[red]failure: {result.failure}[/red]"
-    console.print(f"[bold]{scenario}[/bold] on {paper}, trigger {trigger}, seed {seed}: {verdict}")
+    console.print(f"[bold]{config.scenario}[/bold] on {config.paper}, trigger {config.trigger}, "
+                  f"seed {config.seed}: {verdict}")
     console.print("shape sequence: " + " → ".join(result.shape_sequence))
     for s in result.switches:
         console.print(f"  {s.time_s:6.3f} s  end of {s.phase:<11} ({s.reason})")
     console.print(f"crease: {'yes' if result.crease else 'no'}   slip: {'yes' if result.slip else 'no'}   "
                   f"{result.sim_s:.2f} s simulated in {result.wall_s:.2f} s ({result.rtf:.2f}× real time)")
-    if record:
-        console.print(f"log: {record}")
-
-
-RECOVERED_EXIT = 3  # `inspect`: a damaged file of which a part could be read
+    if log:
+        console.print(f"log: {log}", highlight=False)
 
 
 @app.command()
@@ -138,13 +275,13 @@ def inspect(
 
             check_bag(file)
     except PaperVizError as err:
-        typer.echo("error: " + " ".join(str(err).split()), err=True)
-        raise typer.Exit(1) from None
+        _fail(err)
     if as_json:
         typer.echo(json.dumps(summary.to_dict()))
         if summary.recovered:
             raise typer.Exit(RECOVERED_EXIT)
         return
+    console = stdout_console()
     kind = f"profile {summary.profile}" if summary.profile else "paperviz log" if "source" in summary.metadata \
         else "plain MCAP"
     table = Table(title=f"{summary.path} ({kind}, {'indexed' if summary.indexed else 'no index'})")
@@ -177,22 +314,29 @@ def inspect(
 @app.command()
 def experiment(
     trials: int = typer.Option(30, min=1, max=1000, help="Randomised swing-down trials (each run in both modes)."),
-    seed: int = typer.Option(0, help="Seed of the draws."),
+    seed: str = typer.Option("0", metavar="<int>", help=f"Seed of the draws. Must be {allowed('seed')}."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
-    plot_path: str = typer.Option(None, "--plot", help="Write a bar chart (PNG) here."),
+    plot_path: Optional[str] = typer.Option(None, "--plot", metavar="PATH", help="Write a bar chart here (.png, "
+                                            ".pdf, .svg, …: a format matplotlib writes) in a folder that exists."),
     workers: int = typer.Option(0, help="Processes (0: every core)."),
 ) -> None:
     """Success rate of the swing-down with the vision trigger against fixed timing."""
     from rich.progress import Progress
 
-    from paperviz.experiment import MODES, plot, run_experiment, summarise
+    from paperviz.experiment import MODES, check_plot_path, plot, run_experiment, summarise
 
+    seed_n = _run_options({"seed": seed}).seed
+    if workers < 0:
+        _exit(USAGE_EXIT, f"--workers {workers}: must be an integer ≥ 0 (0: every core)")
+    if plot_path is not None:
+        _checked("--plot", plot_path, check_plot_path)
+    console = stdout_console()
     if as_json:
-        outcomes = run_experiment(trials, seed, workers=workers or None)
+        outcomes = run_experiment(trials, seed_n, workers=workers or None)
     else:
         with Progress(console=console) as bar:
             task = bar.add_task("trials", total=2 * trials)
-            outcomes = run_experiment(trials, seed, workers=workers or None,
+            outcomes = run_experiment(trials, seed_n, workers=workers or None,
                                       progress=lambda done, total: bar.update(task, completed=done))
     summary = summarise(outcomes)
     if plot_path:
@@ -200,7 +344,7 @@ def experiment(
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    table = Table(title=f"swing-down: {trials} randomised trials, seed {seed}")
+    table = Table(title=f"swing-down: {trials} randomised trials, seed {seed_n}")
     for col in ("mode", "success", "95 % CI", "failures", *sorted(summary[MODES[0]]["by_paper"])):
         table.add_column(col)
     for mode in MODES:
@@ -211,20 +355,23 @@ def experiment(
     console.print(table)
     console.print("seed paper, 30 real trials: 90 % with vision, 63.3 % with fixed timing")
     if plot_path:
-        console.print(f"chart: {plot_path}")
+        console.print(f"chart: {plot_path}", highlight=False)
 
 
 @app.command()
 def convert(
     bag: str = typer.Argument(..., help="A rosbag2 MCAP file (profile ros2, CDR messages)."),
     out: str = typer.Argument(..., help="The paperviz log to write (.mcap)."),
-    joints_topic: str = typer.Option(None, "--joints-topic", help="Bag topic of sensor_msgs/msg/JointState "
-                                     "(default: the one topic of that type)."),
-    image_topic: str = typer.Option(None, "--image-topic", help="Bag topic of sensor_msgs/msg/CompressedImage or "
-                                    "Image (default: the one topic of those types)."),
-    scenario: str = typer.Option(None, help="two-handed or one-handed: calibrate the camera as that trial would "
-                                 "and add curvature from the frames (default: no curvature)."),
-    paper: str = typer.Option("A4", help="Paper preset for the calibration: paper-sim, A4, A5, B5 or Letter."),
+    joints_topic: Optional[str] = typer.Option(None, "--joints-topic", help="Bag topic of sensor_msgs/msg/JointState "
+                                               "(default: the one topic of that type)."),
+    image_topic: Optional[str] = typer.Option(None, "--image-topic", help="Bag topic of "
+                                              "sensor_msgs/msg/CompressedImage or Image (default: the one topic of "
+                                              "those types)."),
+    scenario: Optional[str] = typer.Option(None, metavar="<" + "|".join(choices("scenario")) + ">",
+                                           help="Calibrate the camera as that trial would and add curvature from "
+                                           "the frames (default: no curvature)."),
+    paper: str = typer.Option("A4", metavar="<" + "|".join(choices("paper")) + ">",
+                              help="Paper preset for the calibration."),
     skip_undecodable: bool = typer.Option(False, "--skip-undecodable", help="Import even when other topics of "
                                           "the bag cannot be decoded."),
 ) -> None:
@@ -233,10 +380,14 @@ def convert(
 
     from paperviz.errors import PaperVizError  # LogError, BagImportError, InvalidParameter, …
     from paperviz.log.ros2 import ImportOptions, VisionSetup, import_bag
+    from paperviz.log.writer import check_path
 
+    setup = _run_options({"scenario": scenario, "paper": paper})  # the same names and checks as `run`
+    console = stdout_console()
     try:
+        check_path(out)
         options = ImportOptions(joints_topic=joints_topic, image_topic=image_topic,
-                                vision=VisionSetup(scenario, paper) if scenario else None,
+                                vision=VisionSetup(setup.scenario, setup.paper) if scenario else None,
                                 skip_undecodable=skip_undecodable)
         if console.is_terminal:
             with Progress(console=console, transient=True) as bar:
@@ -246,22 +397,13 @@ def convert(
         else:
             report = import_bag(bag, out, options)
     except PaperVizError as err:
-        typer.echo(f"error: {err}", err=True)
-        raise typer.Exit(1) from None
+        _fail(err)
     counts = ", ".join(f"{topic} {n}" for topic, n in report.counts.items() if n or topic != "/vision/curvature")
     curvature = "curvature added" if report.curvature == "added" else (
         "no curvature: give --scenario and --paper to calibrate" if report.curvature == "no-calibration" else
         "no frames, no curvature")
     typer.echo(f"{report.out}: {counts} from {report.bag.name} ({report.duration_ns / 1e9:.2f} s, "
                f"{len(report.skipped)} bag topics not imported; {curvature})")
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def main() -> None:

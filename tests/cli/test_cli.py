@@ -29,6 +29,7 @@ def test_demo_reports_the_crease_of_the_direct_scenario():
 def test_demo_with_an_unknown_scenario_fails_with_one_line_naming_the_choices():
     result = runner.invoke(app, ["demo", "--scenario", "sideways"])
     assert result.exit_code == 2
-    assert "unknown scenario 'sideways'" in result.output
-    assert "staged" in result.output and "swing-fast" in result.output
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith("error: --scenario sideways: must be one of")
+    assert "staged" in line and "swing-fast" in line
     assert "Traceback" not in result.output
