@@ -11,10 +11,10 @@ same names, the same ranges and answer a bad value with the same message.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Annotated, Literal, Mapping, get_args
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Mapping, Protocol, Sequence, get_args
 
 import annotated_types
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from paperviz.paper.spec import PRESETS
 
@@ -124,17 +124,25 @@ def allowed(field: str) -> str:
     return f"{kind} {' and '.join(parts)}{unit}".rstrip()
 
 
-def field_errors(exc: ValidationError) -> list[dict[str, str]]:
+class _Errors(Protocol):  # pydantic's ValidationError, FastAPI's RequestValidationError
+    def errors(self) -> Sequence[Mapping[str, Any]]: ...
+
+
+def field_errors(exc: _Errors) -> list[dict[str, str]]:
     """One {"field": name, "message": text} per field that failed, in the model's order.
 
-    field is a RunOptions field name, the unknown name of an extra field, or "" when the
-    input as a whole is wrong (not an object). message says what the field accepts
-    ("must be an integer from 0 to 2147483647"), whatever was wrong with the value (its
-    type, its range), so a client can show it next to the field."""
+    exc: the ValidationError of RunOptions.model_validate (or from_text), or FastAPI's
+    RequestValidationError of a route whose body is a RunOptions (the leading "body" of its
+    locations is dropped). field is a RunOptions field name, the name of an unknown field, or
+    "" when the input as a whole is wrong (not a JSON object). message says what the field
+    accepts ("must be an integer from 0 to 2147483647"), whatever was wrong with the value
+    (its type or its range): `paperviz run` prints the same words after the option."""
     fields = list(RunOptions.model_fields)
     messages: dict[str, str] = {}
-    for e in exc.errors(include_url=False):
-        name = str(e["loc"][0]) if e["loc"] else ""
+    for e in exc.errors():
+        loc = tuple(e["loc"])
+        loc = loc[1:] if loc[:1] == ("body",) else loc
+        name = loc[0] if loc and isinstance(loc[0], str) else ""
         if name in messages:
             continue
         if name == "":

@@ -108,3 +108,37 @@ def test_text_from_a_command_line_is_parsed_then_checked_with_the_same_messages(
     with pytest.raises(ValidationError) as exc:
         RunOptions.from_text({"seed": "-1", "fps": "fast"})
     assert {e["field"]: e["message"] for e in field_errors(exc.value)} == errors({"seed": -1, "fps": "fast"})
+
+
+def test_an_http_route_and_the_command_line_say_the_same_about_the_same_mistake():
+    fastapi = pytest.importorskip("fastapi")
+    from fastapi.exceptions import RequestValidationError
+    from fastapi.responses import JSONResponse
+    from fastapi.testclient import TestClient
+    from typer.testing import CliRunner
+
+    from paperviz.cli import app as cli
+
+    api = fastapi.FastAPI()
+
+    @api.post("/trials")
+    def create(options: RunOptions) -> dict:
+        return {"config": asdict(options.to_config())}
+
+    @api.exception_handler(RequestValidationError)
+    def invalid(request, exc):  # what the server returns: the field in loc, our message
+        return JSONResponse(status_code=422, content={"detail": [
+            {"loc": ["body", e["field"]] if e["field"] else ["body"], "msg": e["message"]}
+            for e in field_errors(exc)]})
+
+    client = TestClient(api)
+    ok = client.post("/trials", json={"occlusion": [1.3, 0.1], "fps": 250, "orientation": "short"})
+    assert ok.status_code == 200 and ok.json()["config"]["occlusion"] == [1.3, 0.1]
+    bad = client.post("/trials", json={"seed": -1, "fps": False, "colour": "red"})
+    assert bad.status_code == 422
+    detail = {d["loc"][1]: d["msg"] for d in bad.json()["detail"]}
+    assert set(detail) == {"seed", "fps", "colour"}
+    lines = CliRunner().invoke(cli, ["run", "--seed", "-1", "--fps", "false"]).stderr.strip().splitlines()
+    assert lines == [f"error: --seed -1: {detail['seed']}", f"error: --fps false: {detail['fps']}"]
+    (whole,) = client.post("/trials", json=[1]).json()["detail"]
+    assert whole["loc"] == ["body"] and whole["msg"].startswith("must be an object with the fields scenario")
