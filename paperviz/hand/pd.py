@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
+import numba
 import numpy as np
 
 from paperviz.errors import InvalidParameter
@@ -190,8 +191,29 @@ class JointServo:
         """Advance by dt (s) toward q_target (J,) (rad); returns q (a copy).
 
         qd_target: (J,) rad/s feed-forward speed, e.g. Trajectory.velocity(t); default 0.
-        Steps longer than 1 ms are split into 1 ms substeps.
+        Steps longer than 1 ms are split into 1 ms substeps. (A numba kernel doing exactly
+        what step_reference does, operation for operation.)
         """
+        n = len(self.joints)
+        target, vel = q_target, qd_target
+        fast = (
+            type(target) is np.ndarray and target.dtype == np.float64 and target.shape == (n,)
+            and (vel is None or (type(vel) is np.ndarray and vel.dtype == np.float64 and vel.shape == (n,)))
+            and type(dt) is float and 0.0 < dt < math.inf
+        )
+        if fast:
+            if vel is None:
+                vel = self._no_speed
+            substeps = max(1, math.ceil(dt / CONTROL_DT_S - 1e-9))
+            q, qd, tau = np.empty(n), np.empty(n), np.empty(n)
+            if _servo_kernel(self.q, self.qd, target, vel, self._table, dt / substeps, substeps, q, qd, tau):
+                self.q, self.qd, self.torque_nm = q, qd, tau
+                self.time_s += dt
+                return q.copy()
+        return self.step_reference(q_target, dt, qd_target)  # validates (and raises) as it always did
+
+    def step_reference(self, q_target: np.ndarray, dt: float = CONTROL_DT_S, qd_target: np.ndarray | None = None) -> np.ndarray:
+        """step() in plain numpy: the slow, obviously correct twin the kernel is tested against."""
         n = len(self.joints)
         target = _array(q_target, "q_target", f"{n} finite angles (rad)", n)
         vel = np.zeros(n) if qd_target is None else _array(qd_target, "qd_target", f"{n} finite speeds (rad/s)", n)
@@ -212,6 +234,73 @@ class JointServo:
             self.torque_nm = tau
         self.time_s += dt
         return self.q.copy()
+
+    @property
+    def _table(self) -> np.ndarray:
+        """(7, J) kp, kd, inertia, torque limit, speed limit, lower and upper stop, for the kernel."""
+        t = self.__dict__.get("_table_cache")
+        if t is None or t[0] is not self.joints or t[1] is not self.gains:
+            j, g = self.joints, self.gains
+            table = np.ascontiguousarray(
+                np.stack([g.kp, g.kd, j.inertia_kg_m2, j.max_torque_nm, j.max_speed_rad_s, j.lower_rad, j.upper_rad])
+            )
+            t = (j, g, table)
+            self.__dict__["_table_cache"] = t
+        return t[2]
+
+    @property
+    def _no_speed(self) -> np.ndarray:
+        z = self.__dict__.get("_zeros")
+        if z is None or len(z) != len(self.joints):
+            z = np.zeros(len(self.joints))
+            self.__dict__["_zeros"] = z
+        return z
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _servo_kernel(q, qd, target, vel, table, h, substeps, q_out, qd_out, tau_out):
+    """JointServo.step_reference joint by joint, the same float64 operations in the same
+    order (np.clip(x, lo, hi) is min(max(x, lo), hi) with max(a, b) = a if a > b else b).
+    Returns False, touching nothing, if a target or speed is not finite."""
+    n = q.shape[0]
+    for i in range(n):
+        if not (math.isfinite(target[i]) and math.isfinite(vel[i])):
+            return False
+    for i in range(n):
+        kp = table[0, i]
+        kd = table[1, i]
+        inertia = table[2, i]
+        max_tau = table[3, i]
+        max_speed = table[4, i]
+        lo = table[5, i]
+        hi = table[6, i]
+        t = target[i]
+        t = t if t > lo else lo
+        t = t if t < hi else hi
+        qi = q[i]
+        qdi = qd[i]
+        v = vel[i]
+        tau = 0.0
+        for _ in range(substeps):
+            tau = kp * (t - qi) + kd * (v - qdi)
+            tau = tau if tau > -max_tau else -max_tau
+            tau = tau if tau < max_tau else max_tau
+            qdi = qdi + h * tau / inertia
+            qdi = qdi if qdi > -max_speed else -max_speed
+            qdi = qdi if qdi < max_speed else max_speed
+            qi = qi + h * qdi
+            low = qi < lo
+            high = qi > hi
+            qi = qi if qi > lo else lo
+            qi = qi if qi < hi else hi
+            if low:
+                qdi = qdi if qdi >= 0.0 else 0.0
+            elif high:
+                qdi = qdi if qdi <= 0.0 else 0.0
+        q_out[i] = qi
+        qd_out[i] = qdi
+        tau_out[i] = tau
+    return True
 
 
 @dataclass(frozen=True, eq=False)

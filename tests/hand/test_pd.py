@@ -138,3 +138,32 @@ def test_bad_inputs_are_refused():
         servo.step((0.0, 0.0), dt=0.0)
     with pytest.raises(InvalidParameter, match="q0"):
         JointServo.for_finger(FINGER, q0=(3.0, 0.0))
+
+
+def test_the_servo_kernel_does_exactly_what_the_numpy_servo_does():
+    rng = np.random.default_rng(7)
+    joints = JointSet.of_finger(FINGER)
+    heavy = JointSet(joints.names, 10 * joints.inertia_kg_m2, joints.max_torque_nm, joints.max_speed_rad_s,
+                     joints.lower_rad, joints.upper_rad)
+    for js in (joints, heavy):
+        gains = PDGains.tuned(js.inertia_kg_m2, FINGER_BANDWIDTH_RAD_S)
+        q0 = rng.uniform(-1.4, 1.4, 2)
+        fast, slow = JointServo(js, gains, q0), JointServo(js, gains, q0)
+        for k in range(400):
+            if k % 40 == 0:  # set-points past the stops, speeds past the limits, long steps
+                target = rng.uniform(-2.5, 2.5, 2)
+            vel = rng.normal(0.0, 20.0, 2) if k % 3 else None
+            dt = (0.001, 0.0025, 0.0004)[k % 3]
+            np.testing.assert_array_equal(fast.step(target, dt, vel), slow.step_reference(target, dt, vel))
+            np.testing.assert_array_equal(fast.qd, slow.qd)
+            np.testing.assert_array_equal(fast.torque_nm, slow.torque_nm)
+            assert fast.time_s == slow.time_s
+
+
+def test_a_servo_kept_by_someone_is_not_changed_by_the_next_step():
+    servo = JointServo.for_finger(FINGER, q0=(0.0, 0.0))
+    q, qd = servo.q, servo.qd
+    servo.step(np.array([1.0, 1.0]))
+    assert np.all(q == 0.0) and np.all(qd == 0.0)
+    with pytest.raises(InvalidParameter, match="q_target"):
+        servo.step(np.array([np.nan, 0.0]))
