@@ -76,6 +76,8 @@ class _FingerServos:
         local = self.home_tips - np.array([f.base for f in rig.fingers])
         self._home_uv = np.stack([np.einsum("ij,ij->i", local, self._forward), local[:, 2]], axis=1)
         self._elbow = [1 if q[1] >= 0 else -1 for q in rig.home_q]
+        # Per finger (l1, l2, base, forward) as floats, for the forward kinematics of tip_offsets.
+        self._links = [(*f.link_lengths_m, f.base, f.forward) for f in rig.fingers]
 
     def joint_targets(self, offsets: np.ndarray, arm_rad: float | None) -> np.ndarray:
         """(J,) set-points putting each pad at home + offsets (F, 3) (in its finger's plane,
@@ -95,9 +97,16 @@ class _FingerServos:
 
     def tip_offsets(self) -> np.ndarray:
         """(F, 3) pad offsets from home in the hand's frame, at the joints' angles now."""
-        q = self.servo.q
-        tips = np.array([fingertip_home(f, q[self.rig.finger_slice(i)]) for i, f in enumerate(self.rig.fingers)])
-        return tips - self.home_tips
+        q = self.servo.q.tolist()
+        tips = []
+        cos, sin = math.cos, math.sin
+        # fingertip_home of every finger, the same operations on floats.
+        for i, (l1, l2, (bx, by, bz), (fx, fy, fz)) in enumerate(self._links):
+            q0, q1 = q[2 * i], q[2 * i + 1]
+            u = l1 * cos(q0) + l2 * cos(q0 + q1)
+            v = l1 * sin(q0) + l2 * sin(q0 + q1)
+            tips.append((bx + u * fx + v * 0.0, by + u * fy + v * 0.0, bz + u * fz + v * 1.0))
+        return np.array(tips) - self.home_tips
 
 
 class OneHandDrive:
@@ -213,12 +222,13 @@ class TwoHandDrive:
 
     def pose(self) -> dict[str, np.ndarray]:
         """The pose the joints are at now."""
-        w = self.wrist.q
-        off = self.fingers.tip_offsets()
-        outer, inner = off[self.outer], off[self.inner]
-        rel = inner - outer
-        inward = self.inward * (w[[0, 2]] + outer[:, 0])
-        lift = w[[1, 3]] + outer[:, 2]
+        w0, w1, w2, w3 = self.wrist.q.tolist()
+        off = self.fingers.tip_offsets().tolist()
+        (ol, orr), (il, ir) = (off[i] for i in self.outer), (off[i] for i in self.inner)
+        rel = np.array([[il[0] - ol[0], il[1] - ol[1], il[2] - ol[2]], [ir[0] - orr[0], ir[1] - orr[1], ir[2] - orr[2]]])
+        # The same operations as on the (2,) arrays: inward·(wrist x + outer x), wrist z + outer z.
+        inward = np.array([1.0 * (w0 + ol[0]), -1.0 * (w2 + orr[0])])
+        lift = np.array([w1 + ol[2], w3 + orr[2]])
         tilt = np.arctan2(rel[:, 2], self.column_m + self.inward * rel[:, 0])
         return {"inward_m": inward, "lift_m": lift, "tilt_rad": tilt}
 
@@ -245,5 +255,5 @@ class TwoHandDrive:
         out = {}
         for name, pose in zip(rig.finger_names, rig.pad_poses(self.servo.q)):
             side = 0 if name.startswith("left") else 1
-            out[name] = Pose(pose.rotation, pose.translation + [w[2 * side], 0.0, w[2 * side + 1]])
+            out[name] = Pose._of(pose.rotation.copy(), pose.translation + [w[2 * side], 0.0, w[2 * side + 1]])
         return out

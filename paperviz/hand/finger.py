@@ -38,9 +38,26 @@ _EYE3 = np.eye(3)
 
 
 def _det3(r: np.ndarray) -> float:
-    a = r.tolist()
+    a = r.tolist() if isinstance(r, np.ndarray) else r
     return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
             + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+
+
+def _is_rotation(a: list) -> bool:
+    """Whether the 3×3 nested list a is finite, orthonormal within 1e-9 and proper (det > 0)."""
+    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
+    if not all(map(math.isfinite, (a00, a01, a02, a10, a11, a12, a20, a21, a22))):
+        return False
+    # Rᵀ·R − I, entry by entry.
+    worst = max(
+        abs(a00 * a00 + a10 * a10 + a20 * a20 - 1.0),
+        abs(a01 * a01 + a11 * a11 + a21 * a21 - 1.0),
+        abs(a02 * a02 + a12 * a12 + a22 * a22 - 1.0),
+        abs(a00 * a01 + a10 * a11 + a20 * a21),
+        abs(a00 * a02 + a10 * a12 + a20 * a22),
+        abs(a01 * a02 + a11 * a12 + a21 * a22),
+    )
+    return worst <= 1e-9 and _det3(a) >= 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,9 +74,9 @@ class Pose:
     def __post_init__(self) -> None:
         r = np.array(self.rotation, dtype=np.float64)
         t = np.array(self.translation, dtype=np.float64)
-        if r.shape != (3, 3) or not np.isfinite(r).all() or np.abs(r.T @ r - _EYE3).max() > 1e-9 or _det3(r) < 0:
+        if r.shape != (3, 3) or not _is_rotation(r.tolist()):
             raise InvalidParameter("rotation", np.shape(self.rotation), "a finite (3, 3) proper rotation matrix")
-        if t.shape != (3,) or not np.all(np.isfinite(t)):
+        if t.shape != (3,) or not all(map(math.isfinite, t.tolist())):
             raise InvalidParameter("translation", np.shape(self.translation), "a finite (3,) vector (m)")
         r.setflags(write=False)
         t.setflags(write=False)
@@ -67,15 +84,29 @@ class Pose:
         object.__setattr__(self, "translation", t)
 
     @classmethod
+    def _of(cls, rotation: np.ndarray, translation: np.ndarray) -> "Pose":
+        """A pose of a rotation and translation known to be valid (made here from valid ones),
+        without checking them again: (3, 3) and (3,) float64 arrays the pose then owns."""
+        pose = object.__new__(cls)
+        rotation.setflags(write=False)
+        translation.setflags(write=False)
+        object.__setattr__(pose, "rotation", rotation)
+        object.__setattr__(pose, "translation", translation)
+        return pose
+
+    @classmethod
     def identity(cls) -> "Pose":
-        return cls()
+        return cls._of(np.eye(3), np.zeros(3))
 
     @classmethod
     def about_axis(cls, pivot: np.ndarray, axis: np.ndarray, angle_rad: float) -> "Pose":
         """Rotation by angle_rad (right hand) about the line through pivot (3,) along axis (3,)."""
         r = rotation_about(axis, angle_rad)
         p = np.asarray(pivot, dtype=np.float64)
-        return cls(r, p - r @ p)
+        t = p - r @ p
+        if t.shape != (3,) or not all(map(math.isfinite, t.tolist())):
+            raise InvalidParameter("translation", np.shape(t), "a finite (3,) vector (m)")
+        return cls._of(r, t)
 
     def apply(self, points: np.ndarray) -> np.ndarray:
         """Transform points (..., 3) → (..., 3)."""
@@ -87,11 +118,11 @@ class Pose:
 
     def compose(self, inner: "Pose") -> "Pose":
         """self ∘ inner: apply inner first, then self."""
-        return Pose(self.rotation @ inner.rotation, self.rotation @ inner.translation + self.translation)
+        return Pose._of(self.rotation @ inner.rotation, self.rotation @ inner.translation + self.translation)
 
     def inverse(self) -> "Pose":
         rt = self.rotation.T
-        return Pose(rt, -rt @ self.translation)
+        return Pose._of(rt.copy(), -rt @ self.translation)
 
     @property
     def normal(self) -> np.ndarray:
@@ -219,6 +250,13 @@ def high_speed_finger(name: str, base, forward, pad_side: int = 1, **overrides: 
 
 
 def _joints(q: np.ndarray) -> tuple[float, float]:
+    if type(q) is np.ndarray and q.shape == (2,) and q.dtype == np.float64:
+        q0, q1 = q.tolist()
+        if math.isfinite(q0) and math.isfinite(q1):
+            return q0, q1
+    elif type(q) is tuple and len(q) == 2 and type(q[0]) is float and type(q[1]) is float:
+        if math.isfinite(q[0]) and math.isfinite(q[1]):
+            return q
     a = np.asarray(q, dtype=np.float64)
     if a.shape != (2,) or not np.all(np.isfinite(a)):
         raise InvalidParameter("q", q, "a finite (2,) joint vector (rad)")
@@ -235,7 +273,9 @@ def fingertip_home(spec: FingerSpec, q: np.ndarray) -> np.ndarray:
     l1, l2 = spec.link_lengths_m
     u = l1 * math.cos(q0) + l2 * math.cos(q0 + q1)
     v = l1 * math.sin(q0) + l2 * math.sin(q0 + q1)
-    return np.asarray(spec.base) + u * np.asarray(spec.forward) + v * Z_UP
+    (bx, by, bz), (fx, fy, fz) = spec.base, spec.forward
+    # base + u·forward + v·ẑ, component by component as numpy would.
+    return np.array([bx + u * fx + v * 0.0, by + u * fy + v * 0.0, bz + u * fz + v * 1.0])
 
 
 def fingertip(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -> np.ndarray:
@@ -254,13 +294,16 @@ def pad_normal(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -> np.
 def fingertip_frame(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -> Pose:
     """The pad frame: origin at the fingertip, columns (depth along link 2, width, normal)."""
     q0, q1 = _joints(q)
-    f = np.asarray(spec.forward)
+    fx, fy, fz = spec.forward
     phi = q0 + q1
-    depth = math.cos(phi) * f + math.sin(phi) * Z_UP
-    # In the finger's plane, perpendicular to link 2; +z when level for pad_side = +1.
-    normal = spec.pad_side * (-math.sin(phi) * f + math.cos(phi) * Z_UP)
-    width = np.cross(normal, depth)
-    home = Pose(np.column_stack([depth, width, normal]), fingertip_home(spec, (q0, q1)))
+    c, s = math.cos(phi), math.sin(phi)
+    # depth = cos φ·f + sin φ·ẑ; normal = side·(−sin φ·f + cos φ·ẑ); width = normal × depth.
+    d0, d1, d2 = c * fx + s * 0.0, c * fy + s * 0.0, c * fz + s * 1.0
+    side = float(spec.pad_side)
+    ms = -s
+    n0, n1, n2 = side * (ms * fx + c * 0.0), side * (ms * fy + c * 0.0), side * (ms * fz + c * 1.0)
+    w0, w1, w2 = n1 * d2 - n2 * d1, n2 * d0 - n0 * d2, n0 * d1 - n1 * d0
+    home = Pose._of(np.array([[d0, w0, n0], [d1, w1, n1], [d2, w2, n2]]), fingertip_home(spec, (q0, q1)))
     return _hand(hand).compose(home)
 
 

@@ -136,3 +136,43 @@ def test_forward_is_normalised_and_the_spec_is_plain_data():
     f = FingerSpec(name="f", base=(0, 0, 0), forward=(0, 3, 0), **HIGH_SPEED_FINGER)  # type: ignore[arg-type]
     assert f.forward == (0.0, 1.0, 0.0)
     assert f == f.with_() and hash(f) == hash(f.with_())
+
+
+def _frame_numpy(spec, q, hand):
+    # fingertip_frame as plain numpy (how it was first written): the fast path must match it.
+    q0, q1 = float(q[0]), float(q[1])
+    f = np.asarray(spec.forward)
+    z = np.array([0.0, 0.0, 1.0])
+    phi = q0 + q1
+    depth = math.cos(phi) * f + math.sin(phi) * z
+    normal = spec.pad_side * (-math.sin(phi) * f + math.cos(phi) * z)
+    l1, l2 = spec.link_lengths_m
+    tip = (np.asarray(spec.base) + (l1 * math.cos(q0) + l2 * math.cos(phi)) * f
+           + (l1 * math.sin(q0) + l2 * math.sin(phi)) * z)
+    r = np.column_stack([depth, np.cross(normal, depth), normal])
+    return hand.rotation @ r, hand.rotation @ tip + hand.translation
+
+
+def test_pad_frames_are_exactly_the_numpy_formula():
+    rng = np.random.default_rng(3)
+    for side in (1, -1):
+        spec = high_speed_finger("f", rng.normal(0.0, 0.1, 3), (rng.normal(), rng.normal(), 0.0), pad_side=side)
+        for _ in range(50):
+            q = rng.uniform(-1.5, 1.5, 2)
+            hand = Pose.about_axis(rng.normal(size=3), rng.normal(size=3), float(rng.uniform(-1, 1)))
+            for h in (hand, Pose.identity()):
+                r, t = _frame_numpy(spec, q, h)
+                frame = fingertip_frame(spec, q, h)
+                np.testing.assert_array_equal(frame.rotation, r)
+                np.testing.assert_array_equal(frame.translation, t)
+                assert not frame.rotation.flags.writeable and not frame.translation.flags.writeable
+
+
+def test_a_pose_refuses_what_is_not_a_rotation():
+    for bad in (1.1 * np.eye(3), -np.eye(3), np.full((3, 3), np.nan), np.eye(2)):
+        with pytest.raises(InvalidParameter, match="rotation"):
+            Pose(bad, np.zeros(3))
+    with pytest.raises(InvalidParameter, match="translation"):
+        Pose(np.eye(3), [0.0, np.inf, 0.0])
+    p = Pose(np.eye(3), [1.0, 2.0, 3.0])
+    assert np.array_equal(p.inverse().compose(p).rotation, np.eye(3))
