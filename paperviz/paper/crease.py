@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from paperviz.paper.hinge import hinge_angles, wrap_angle
-from paperviz.paper.kernels import fold_scan_kernel
+from paperviz.paper.kernels import fold_hits_kernel
 from paperviz.paper.model import HINGE_ALONG_X, SheetModel
 from paperviz.paper.state import SheetState
 
@@ -89,14 +89,15 @@ class CreaseMonitor:
         """Check the state (after a step); apply plasticity in place; return new events.
 
         Folds are measured from the current rest angles, so a crease's own plastic angle
-        is not taken for a new fold (the numba scan; fold_angles/fold_concentration are
-        the numpy reference).
+        is not taken for a new fold (the numba scan, which measures only folds that can
+        pass; fold_scan_kernel measures them all, fold_angles/fold_concentration are the
+        numpy reference).
         """
         th = self.thresholds
         m = self.model
         folds = np.empty(len(m.fold_hinges))
         conc = np.empty(len(m.fold_hinges))
-        hits = fold_scan_kernel(
+        hits = fold_hits_kernel(
             state.particle_q, m.hinge_ids, state.hinge_rest_angle, m.fold_hinges, m.fold_neighbours,
             state.hinge_creased, th.fold_angle_rad, th.concentration, folds, conc,
         )

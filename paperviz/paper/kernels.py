@@ -279,3 +279,459 @@ def edge_curvature_kernel(q, nx, ny, ix0, iy0, dix, diy, count):
         num += -((b0 / lb - a0 / la) * n0 + (b1 / lb - a1 / la) * n1 + (b2 / lb - a2 / la) * n2) / nn
         den += ell
     return num / den if den > 0.0 else 0.0
+
+
+@numba.njit(cache=True, boundscheck=False)
+def edge_curvatures_kernel(q, nx, ny):
+    """The four edge curvatures (1/m): α at y min, α at y max, β at x min, β at x max — four
+    edge_curvature_kernel calls in one (shapes.edge_curvatures)."""
+    return (
+        edge_curvature_kernel(q, nx, ny, 0, 0, 1, 0, nx),
+        edge_curvature_kernel(q, nx, ny, 0, ny - 1, 1, 0, nx),
+        edge_curvature_kernel(q, nx, ny, 0, 0, 0, 1, ny),
+        edge_curvature_kernel(q, nx, ny, nx - 1, 0, 0, 1, ny),
+    )
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _wrapped_angle(q, ids, rest, h):
+    # Hinge h's angle from its rest angle, exactly as hinge_angle_kernel and fold_scan_kernel.
+    ex, ey, ez, _ax, _ay, _az, _bx, _by, _bz, nax, nay, naz, nbx, nby, nbz = _hinge_frame(
+        q, ids[h, 0], ids[h, 1], ids[h, 2], ids[h, 3]
+    )
+    e_len = math.sqrt(ex * ex + ey * ey + ez * ez)
+    cx = nay * nbz - naz * nby
+    cy = naz * nbx - nax * nbz
+    cz = nax * nby - nay * nbx
+    sin_t = (cx * ex + cy * ey + cz * ez) / max(e_len, 1e-30)
+    cos_t = nax * nbx + nay * nby + naz * nbz
+    d = -math.atan2(sin_t, cos_t) - rest[h]
+    return (d + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _fold_angle(q, ids, rest, fold_hinges, f):
+    return 0.5 * (_wrapped_angle(q, ids, rest, fold_hinges[f, 0]) + _wrapped_angle(q, ids, rest, fold_hinges[f, 1]))
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _surely_flatter(q, ids, h, cos_bound):
+    # Whether hinge h (rest angle 0) is certainly folded less than the angle whose cosine is
+    # cos_bound: cos θ > cos_bound, without the arctangent.
+    ex, ey, ez, _ax, _ay, _az, _bx, _by, _bz, nax, nay, naz, nbx, nby, nbz = _hinge_frame(
+        q, ids[h, 0], ids[h, 1], ids[h, 2], ids[h, 3]
+    )
+    e_len = math.sqrt(ex * ex + ey * ey + ez * ez)
+    cx = nay * nbz - naz * nby
+    cy = naz * nbx - nax * nbz
+    cz = nax * nby - nay * nbx
+    sin_t = (cx * ex + cy * ey + cz * ez) / max(e_len, 1e-30)
+    cos_t = nax * nbx + nay * nby + naz * nbz
+    return cos_t > cos_bound * math.sqrt(sin_t * sin_t + cos_t * cos_t)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def fold_hits_kernel(q, hinge_ids, hinge_rest, fold_hinges, fold_neighbours, creased, min_angle, min_ratio, folds, ratio):
+    """The ids fold_scan_kernel returns, and folds[f], ratio[f] for those (and for every fold
+    it had to measure; the others are left as they were), in a fraction of its time: a fold
+    whose two hinges are both certainly flatter than min_angle (a cosine test, no arctangent)
+    cannot pass, and only the others are measured exactly as fold_scan_kernel measures them.
+    """
+    # |fold| ≤ max |hinge angle|; the margin dwarfs the rounding of the cosine test.
+    bound = min_angle - 1e-6
+    fast = 0.0 < bound < math.pi
+    cos_bound = math.cos(bound) if fast else 0.0
+    nf = fold_hinges.shape[0]
+    hits = []
+    for f in range(nf):
+        h0 = fold_hinges[f, 0]
+        h1 = fold_hinges[f, 1]
+        if creased[h0]:
+            continue
+        if (fast and hinge_rest[h0] == 0.0 and hinge_rest[h1] == 0.0
+                and _surely_flatter(q, hinge_ids, h0, cos_bound) and _surely_flatter(q, hinge_ids, h1, cos_bound)):
+            continue
+        fo = _fold_angle(q, hinge_ids, hinge_rest, fold_hinges, f)
+        folds[f] = fo
+        m = 0.0
+        for j in range(2):
+            g = fold_neighbours[f, j]
+            if g >= 0:
+                folds[g] = _fold_angle(q, hinge_ids, hinge_rest, fold_hinges, g)
+                m = max(m, abs(folds[g]))
+        ratio[f] = abs(fo) / m if m > 1e-9 else np.inf
+        if abs(fo) >= min_angle and ratio[f] >= min_ratio:
+            hits.append(f)
+    return np.array(hits, dtype=np.int64)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def state_bounds(q, qd):
+    """(all finite, largest squared speed (m²/s²), largest |coordinate| (m)) of q, qd: (N, 3);
+    the speed is summed x² + y² + z² in that order, as check_finite's numpy does."""
+    finite = True
+    v2 = 0.0
+    reach = 0.0
+    for i in range(q.shape[0]):
+        s = 0.0
+        for d in range(3):
+            x = q[i, d]
+            v = qd[i, d]
+            if not (math.isfinite(x) and math.isfinite(v)):
+                finite = False
+            s += v * v
+            a = abs(x)
+            if a > reach:
+                reach = a
+        if s > v2:
+            v2 = s
+    return finite, v2, reach
+
+
+
+# --------------------------------------------------------------------------- batched step
+# Constraints of one graph colour share no particle, so projecting them one after another
+# (Gauss–Seidel, as step_kernel does) or all at once gives the same result. Here each colour
+# is cut into batches of at most BATCH constraints; a batch is gathered into rows with a
+# compile-time stride, projected in a loop LLVM vectorises, and scattered back. Arithmetic
+# is that of step_kernel rearranged (fewer divisions, fused multiply–adds, a polynomial
+# arctangent): the same model, different rounding (~1e-16 per projection).
+
+BATCH = 64  # a multiple of the SIMD width: the projection loops run to n rounded up to 4
+TWO_PI = 2.0 * math.pi
+INV_TWO_PI = 1.0 / (2.0 * math.pi)
+TAN_PI_8 = 0.41421356237309503
+# Rows of a batch's per-constraint constants.
+D_REST, D_ALPHA, D_INV, D_WA, D_WB, D_ROWS = 0, 1, 2, 3, 4, 5
+H_REST, H_ALPHA, H_ACTIVE, H_W0, H_ROWS = 0, 1, 2, 3, 7
+G_ROWS, DQ_ROWS = 9, 13
+_FM = {"contract"}  # fused multiply–add only: no reassociation, no finite-math assumptions
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FM)
+def atan2_poly(y, x):
+    """atan2(y, x) within 2 ulp of libm's, branch-free so that loops calling it vectorise.
+
+    Octant reduction to |r| ≤ tan(π/8), then atan(r) = r + r·s·P(s), s = r², with P a
+    degree-10 least-squares fit on Chebyshev nodes (error < 1e-17 relative).
+    """
+    ax = abs(x)
+    ay = abs(y)
+    mx = max(ax, ay)
+    mn = min(ax, ay)
+    big = mn > TAN_PI_8 * mx
+    num = mn - mx if big else mn
+    den = mn + mx if big else mx
+    r = num / den if den > 0.0 else 0.0
+    s = r * r
+    p = -0.01920252926841228
+    p = p * s + 0.039253696320618564
+    p = p * s + -0.05086254885823143
+    p = p * s + 0.05858311810501153
+    p = p * s + -0.06664531369805009
+    p = p * s + 0.07692184699371778
+    p = p * s + -0.0909090464769568
+    p = p * s + 0.11111111017100327
+    p = p * s + -0.1428571428469138
+    p = p * s + 0.19999999999995652
+    p = p * s + -0.3333333333333333
+    t = r + r * s * p
+    if big:
+        t = 0.7853981633974483 + t
+    if ay > ax:
+        t = 1.5707963267948966 - t
+    if x < 0.0:
+        t = 3.141592653589793 - t
+    return math.copysign(t, y)
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def colour_batches(starts):
+    """(B, 2) int64 [start, end) of every batch: each colour (starts: (C+1,)) cut into runs
+    of at most BATCH constraints."""
+    nb = 0
+    for c in range(starts.shape[0] - 1):
+        nb += (starts[c + 1] - starts[c] + BATCH - 1) // BATCH
+    out = np.empty((nb, 2), dtype=np.int64)
+    b = 0
+    for c in range(starts.shape[0] - 1):
+        for k0 in range(starts[c], starts[c + 1], BATCH):
+            out[b, 0] = k0
+            out[b, 1] = min(k0 + BATCH, starts[c + 1])
+            b += 1
+    return out
+
+
+def batched_work_size(particle_count: int, distance_batches: int, hinge_batches: int) -> int:
+    """Length of the float64 scratch batched_step_kernel needs (see _work_views)."""
+    n, bd, bh = particle_count, distance_batches, hinge_batches
+    return 4 * n + (D_ROWS + 1) * bd * BATCH + (H_ROWS + 1) * bh * BATCH
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def _work_views(work, n, bd, bh):
+    # w (N,), prev (N, 3), distance constants, hinge constants and λ of both.
+    o = 0
+    w = work[o:o + n]
+    o += n
+    prev = work[o:o + 3 * n].reshape((n, 3))
+    o += 3 * n
+    dc = work[o:o + D_ROWS * bd * BATCH]
+    o += D_ROWS * bd * BATCH
+    hc = work[o:o + H_ROWS * bh * BATCH]
+    o += H_ROWS * bh * BATCH
+    lam_d = work[o:o + bd * BATCH]
+    o += bd * BATCH
+    lam_h = work[o:o + bh * BATCH]
+    return w, prev, dc, hc, lam_d, lam_h
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath=_FM)
+def _project_distances(g, cst, lam, off, lo, n, dq):
+    # XPBD distance (C = |xa − xb| − L) for one batch: rows of g hold xa − xb, cst the
+    # constants at off (rest, α̃, 1/(wa + wb + α̃), wa, wb), lam the λ at lo; dq gets Δxa,
+    # −Δxb and the new λ. Tail lanes past n (to the SIMD width) compute on stale, finite rows
+    # with zero constants: nothing reads them.
+    for j in range(n):
+        dx = g[j]
+        dy = g[BATCH + j]
+        dz = g[2 * BATCH + j]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        ok = length >= 1e-12
+        lm = lam[lo + j]
+        dl = (cst[off + D_REST * BATCH + j] - length - cst[off + D_ALPHA * BATCH + j] * lm) * cst[off + D_INV * BATCH + j]
+        dl = dl if ok else 0.0
+        dq[6 * BATCH + j] = lm + dl
+        s = dl / (length if ok else 1.0)
+        sa = cst[off + D_WA * BATCH + j] * s
+        sb = cst[off + D_WB * BATCH + j] * s
+        dq[j] = sa * dx
+        dq[BATCH + j] = sa * dy
+        dq[2 * BATCH + j] = sa * dz
+        dq[3 * BATCH + j] = sb * dx
+        dq[4 * BATCH + j] = sb * dy
+        dq[5 * BATCH + j] = sb * dz
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath=_FM)
+def _project_hinges(g, cst, lam, off, lo, n, dq):
+    # XPBD dihedral (C = θ − θ0, gradients after Bridson et al. 2003, as _solve_hinges) for
+    # one batch: rows of g hold the edge e = p1 − p0 and the wings a = p2 − p0, b = p3 − p0;
+    # cst the constants at off (rest, α̃, active, w0..w3), lam the λ at lo; dq gets
+    # Δp0..Δp3 and the new λ.
+    for j in range(n):
+        ex = g[j]
+        ey = g[BATCH + j]
+        ez = g[2 * BATCH + j]
+        ax = g[3 * BATCH + j]
+        ay = g[4 * BATCH + j]
+        az = g[5 * BATCH + j]
+        bx = g[6 * BATCH + j]
+        by = g[7 * BATCH + j]
+        bz = g[8 * BATCH + j]
+        nax = ey * az - ez * ay
+        nay = ez * ax - ex * az
+        naz = ex * ay - ey * ax
+        nbx = by * ez - bz * ey
+        nby = bz * ex - bx * ez
+        nbz = bx * ey - by * ex
+        e2 = ex * ex + ey * ey + ez * ez
+        na2 = nax * nax + nay * nay + naz * naz
+        nb2 = nbx * nbx + nby * nby + nbz * nbz
+        ok = (e2 >= 1e-24) & (na2 >= 1e-30) & (nb2 >= 1e-30) & (cst[off + H_ACTIVE * BATCH + j] > 0.0)
+        e2 = max(e2, 1e-24)
+        na2 = max(na2, 1e-30)
+        nb2 = max(nb2, 1e-30)
+        e_len = math.sqrt(e2)
+        # One division for 1/|e|, 1/|nA|² and 1/|nB|².
+        r = 1.0 / (e_len * na2 * nb2)
+        inv_e = na2 * nb2 * r
+        ga = e_len * nb2 * r
+        gb = e_len * na2 * r
+        cx = nay * nbz - naz * nby
+        cy = naz * nbx - nax * nbz
+        cz = nax * nby - nay * nbx
+        # θ = −atan2((n̂A × n̂B)·ê, n̂A·n̂B): the common factor |nA||nB| drops out.
+        theta = -atan2_poly((cx * ex + cy * ey + cz * ez) * inv_e, nax * nbx + nay * nby + naz * nbz)
+        c = theta - cst[off + H_REST * BATCH + j]
+        c -= TWO_PI * math.floor((c + math.pi) * INV_TWO_PI)  # into [−π, π)
+        a_on_e = (ax * ex + ay * ey + az * ez) * inv_e
+        b_on_e = (bx * ex + by * ey + bz * ez) * inv_e
+        s0a = (a_on_e - e_len) * ga
+        s0b = (b_on_e - e_len) * gb
+        s1a = -a_on_e * ga
+        s1b = -b_on_e * gb
+        g0x = s0a * nax + s0b * nbx
+        g0y = s0a * nay + s0b * nby
+        g0z = s0a * naz + s0b * nbz
+        g1x = s1a * nax + s1b * nbx
+        g1y = s1a * nay + s1b * nby
+        g1z = s1a * naz + s1b * nbz
+        w0 = cst[off + H_W0 * BATCH + j]
+        w1 = cst[off + (H_W0 + 1) * BATCH + j]
+        w2 = cst[off + (H_W0 + 2) * BATCH + j]
+        w3 = cst[off + (H_W0 + 3) * BATCH + j]
+        al = cst[off + H_ALPHA * BATCH + j]
+        lm = lam[lo + j]
+        # The wing gradients |e|·nA/|nA|², |e|·nB/|nB|² have squared norms |e|²/|nA|², |e|²/|nB|².
+        denom = (
+            w0 * (g0x * g0x + g0y * g0y + g0z * g0z)
+            + w1 * (g1x * g1x + g1y * g1y + g1z * g1z)
+            + w2 * (e2 * ga)
+            + w3 * (e2 * gb)
+            + al
+        )
+        dl = (-c - al * lm) / denom
+        dl = dl if ok else 0.0
+        dq[12 * BATCH + j] = lm + dl
+        d0 = w0 * dl
+        d1 = w1 * dl
+        d2 = w2 * dl * (e_len * ga)
+        d3 = w3 * dl * (e_len * gb)
+        dq[j] = d0 * g0x
+        dq[BATCH + j] = d0 * g0y
+        dq[2 * BATCH + j] = d0 * g0z
+        dq[3 * BATCH + j] = d1 * g1x
+        dq[4 * BATCH + j] = d1 * g1y
+        dq[5 * BATCH + j] = d1 * g1z
+        dq[6 * BATCH + j] = d2 * nax
+        dq[7 * BATCH + j] = d2 * nay
+        dq[8 * BATCH + j] = d2 * naz
+        dq[9 * BATCH + j] = d3 * nbx
+        dq[10 * BATCH + j] = d3 * nby
+        dq[11 * BATCH + j] = d3 * nbz
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq):
+    n = k1 - k0
+    for j in range(n):
+        a = numba.uint64(ids[k0 + j, 0])
+        c = numba.uint64(ids[k0 + j, 1])
+        g[j] = q[a, 0] - q[c, 0]
+        g[BATCH + j] = q[a, 1] - q[c, 1]
+        g[2 * BATCH + j] = q[a, 2] - q[c, 2]
+    lo = b * BATCH
+    _project_distances(g, cst, lam, b * D_ROWS * BATCH, lo, (n + 3) & ~3, dq)
+    for j in range(n):
+        a = numba.uint64(ids[k0 + j, 0])
+        c = numba.uint64(ids[k0 + j, 1])
+        q[a, 0] += dq[j]
+        q[a, 1] += dq[BATCH + j]
+        q[a, 2] += dq[2 * BATCH + j]
+        q[c, 0] -= dq[3 * BATCH + j]
+        q[c, 1] -= dq[4 * BATCH + j]
+        q[c, 2] -= dq[5 * BATCH + j]
+        lam[lo + j] = dq[6 * BATCH + j]
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq):
+    n = k1 - k0
+    for j in range(n):
+        k = k0 + j
+        i0 = numba.uint64(ids[k, 0])
+        i1 = numba.uint64(ids[k, 1])
+        i2 = numba.uint64(ids[k, 2])
+        i3 = numba.uint64(ids[k, 3])
+        for d in range(3):
+            p0 = q[i0, d]
+            g[d * BATCH + j] = q[i1, d] - p0
+            g[(3 + d) * BATCH + j] = q[i2, d] - p0
+            g[(6 + d) * BATCH + j] = q[i3, d] - p0
+    lo = b * BATCH
+    _project_hinges(g, cst, lam, b * H_ROWS * BATCH, lo, (n + 3) & ~3, dq)
+    for j in range(n):
+        k = k0 + j
+        i0 = numba.uint64(ids[k, 0])
+        i1 = numba.uint64(ids[k, 1])
+        i2 = numba.uint64(ids[k, 2])
+        i3 = numba.uint64(ids[k, 3])
+        for d in range(3):
+            q[i0, d] += dq[d * BATCH + j]
+            q[i1, d] += dq[(3 + d) * BATCH + j]
+            q[i2, d] += dq[(6 + d) * BATCH + j]
+            q[i3, d] += dq[(9 + d) * BATCH + j]
+        lam[lo + j] = dq[12 * BATCH + j]
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def batched_step_kernel(
+    q, qd, inv_mass, grip_ids, grip_from, grip_to,
+    dist_ids, dist_rest, dist_compliance, dist_batches,
+    hinge_ids, hinge_rest, hinge_stiffness, hinge_batches, solve_hinges,
+    gravity, drag_rate, dt, substeps, iterations, work,
+):
+    """One time step dt of `substeps` XPBD substeps (compliant distances, then hinges if
+    solve_hinges, `iterations` times), in place on q, qd: (N, 3); step_kernel's algorithm.
+
+    inv_mass: (N,) 1/kg, the gripped particles are pinned here. dist_batches, hinge_batches:
+    colour_batches of the models' colour starts; work: (batched_work_size,) float64 scratch,
+    zeros before its first use. Returns False, touching nothing, if a grip id is out of range.
+    """
+    n = q.shape[0]
+    for j in range(grip_ids.shape[0]):
+        if grip_ids[j] < 0 or grip_ids[j] >= n:
+            return False
+    h = dt / substeps
+    h2 = h * h
+    decay = math.exp(-drag_rate * h)
+    bd = dist_batches.shape[0]
+    bh = hinge_batches.shape[0]
+    w, prev, dc, hc, lam_d, lam_h = _work_views(work, n, bd, bh)
+    # Gather and delta rows of their own: as views of work they made the batches 40 % slower.
+    g = np.zeros(G_ROWS * BATCH)
+    dq = np.zeros(DQ_ROWS * BATCH)
+    for i in range(n):
+        w[i] = inv_mass[i]
+    for j in range(grip_ids.shape[0]):
+        w[grip_ids[j]] = 0.0
+    # What stays fixed over the step, laid out batch by batch (rows past a batch's end stay 0).
+    for b in range(bd):
+        off = b * D_ROWS * BATCH
+        for k in range(dist_batches[b, 0], dist_batches[b, 1]):
+            j = k - dist_batches[b, 0]
+            wa = w[dist_ids[k, 0]]
+            wb = w[dist_ids[k, 1]]
+            al = dist_compliance[k] / h2
+            den = wa + wb + al
+            dc[off + D_REST * BATCH + j] = dist_rest[k]
+            dc[off + D_ALPHA * BATCH + j] = al
+            dc[off + D_INV * BATCH + j] = 1.0 / den if den > 0.0 else 0.0
+            dc[off + D_WA * BATCH + j] = wa
+            dc[off + D_WB * BATCH + j] = wb
+    for b in range(bh):
+        off = b * H_ROWS * BATCH
+        for k in range(hinge_batches[b, 0], hinge_batches[b, 1]):
+            j = k - hinge_batches[b, 0]
+            st = hinge_stiffness[k]
+            hc[off + H_REST * BATCH + j] = hinge_rest[k]
+            hc[off + H_ALPHA * BATCH + j] = 1.0 / (st * h2) if st > 0.0 else 1.0
+            hc[off + H_ACTIVE * BATCH + j] = 1.0 if st > 0.0 else 0.0  # no stiffness: resists nothing
+            for i in range(4):
+                hc[off + (H_W0 + i) * BATCH + j] = w[hinge_ids[k, i]]
+    for s in range(substeps):
+        u = (s + 1.0) / substeps
+        for i in range(n):
+            for d in range(3):
+                prev[i, d] = q[i, d]
+            if w[i] > 0.0:
+                qd[i, 2] -= h * gravity
+                for d in range(3):
+                    qd[i, d] *= decay
+                    q[i, d] += h * qd[i, d]
+        for j in range(grip_ids.shape[0]):
+            for d in range(3):
+                q[grip_ids[j], d] = grip_from[j, d] + u * (grip_to[j, d] - grip_from[j, d])
+        lam_d[:] = 0.0
+        lam_h[:] = 0.0
+        for _ in range(iterations):
+            for b in range(bd):
+                _distance_batch(q, dist_ids, dc, lam_d, b, dist_batches[b, 0], dist_batches[b, 1], g, dq)
+            if solve_hinges:
+                for b in range(bh):
+                    _hinge_batch(q, hinge_ids, hc, lam_h, b, hinge_batches[b, 0], hinge_batches[b, 1], g, dq)
+        for i in range(n):
+            for d in range(3):
+                qd[i, d] = (q[i, d] - prev[i, d]) / h
+    return True

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from paperviz.paper.kernels import edge_curvature_kernel
+from paperviz.paper.kernels import edge_curvatures_kernel
 from paperviz.paper.model import SheetModel
 
 SHAPES = ("A", "B", "C", "D", "E")
@@ -89,16 +89,8 @@ def signed_edge_curvature(points: np.ndarray, normals: np.ndarray) -> float:
 
 def edge_curvatures(model: SheetModel, q: np.ndarray) -> EdgeCurvatures:
     """Signed curvatures of the α and β edges of positions q: (N, 3) (numba fast path)."""
-    nx, ny = model.nx, model.ny
-    alpha = (
-        edge_curvature_kernel(q, nx, ny, 0, 0, 1, 0, nx),
-        edge_curvature_kernel(q, nx, ny, 0, ny - 1, 1, 0, nx),
-    )
-    beta = (
-        edge_curvature_kernel(q, nx, ny, 0, 0, 0, 1, ny),
-        edge_curvature_kernel(q, nx, ny, nx - 1, 0, 0, 1, ny),
-    )
-    return EdgeCurvatures(alpha, beta, model.spec.size_x_m, model.spec.size_y_m)
+    a0, a1, b0, b1 = edge_curvatures_kernel(q, model.nx, model.ny)
+    return EdgeCurvatures((a0, a1), (b0, b1), model.spec.size_x_m, model.spec.size_y_m)
 
 
 def edge_curvatures_reference(model: SheetModel, q: np.ndarray) -> EdgeCurvatures:

@@ -128,3 +128,25 @@ def test_the_numba_measurements_match_the_numpy_reference(model):
     assert np.allclose(folds, ref, atol=1e-12)
     assert np.allclose(ratio, ref_ratio)
     assert list(hits) == list(np.flatnonzero((np.abs(ref) >= 0.05) & (ref_ratio >= 2.0)))
+
+
+def test_the_fast_crease_scan_finds_what_the_full_scan_finds(model):
+    from paperviz.paper.kernels import fold_hits_kernel, fold_scan_kernel
+
+    rng = np.random.default_rng(11)
+    h, f = len(model.hinge_ids), len(model.fold_hinges)
+    cases = [fold(model, a, ix) for a in (0.5, 1.1, 1.9, 2.6) for ix in (3, 6)]
+    cases += [cylinder(model, r, ax, up) for r in (0.04, 0.1) for ax in ("alpha", "beta") for up in (True, False)]
+    for q in cases:
+        q = q + rng.normal(0, 1e-3, q.shape)
+        for rest in (np.zeros(h), rng.normal(0.0, 0.4, h) * (rng.random(h) < 0.2)):
+            creased = rng.random(h) < 0.1
+            for min_angle, min_ratio in ((1.0, 3.0), (0.3, 1.5), (0.05, 2.0)):
+                args = (q, model.hinge_ids, rest, model.fold_hinges, model.fold_neighbours, creased, min_angle, min_ratio)
+                folds, ratio = np.empty(f), np.empty(f)
+                fast_folds, fast_ratio = np.full(f, np.nan), np.full(f, np.nan)
+                hits = fold_scan_kernel(*args, folds, ratio)
+                fast = fold_hits_kernel(*args, fast_folds, fast_ratio)
+                assert list(fast) == list(hits)
+                np.testing.assert_array_equal(fast_folds[hits], folds[hits])
+                np.testing.assert_array_equal(fast_ratio[hits], ratio[hits])
