@@ -1,22 +1,28 @@
 """Advance a sheet by one time step: stateless, model + state + control in, state out.
 
-Backends: "numba" (the fast path) and "numpy" (the reference it is tested against).
+Backends: "numba" (the fast path), "numpy" (the reference it is tested against) and
+"numba-scalar" (step_kernel, one constraint at a time: the fast path before batching, kept
+for comparison). The fast path batches each colour of constraints through vectorised
+projections (kernels.batched_step_kernel) for the physical model, and runs step_kernel for
+the faithful one (rigid PBD distances, 100 iterations).
 """
 
 from __future__ import annotations
 
+import threading
+import weakref
 from typing import Literal
 
 import numpy as np
 
 from paperviz.errors import InvalidParameter, SimulationDiverged
 from paperviz.paper.control import GripControl
-from paperviz.paper.kernels import step_kernel
+from paperviz.paper.kernels import batched_step_kernel, batched_work_size, colour_batches, state_bounds, step_kernel
 from paperviz.paper.model import SheetModel
 from paperviz.paper.reference import substep_reference
 from paperviz.paper.state import SheetState
 
-Backend = Literal["numba", "numpy"]
+Backend = Literal["numba", "numpy", "numba-scalar"]
 
 # Paper in a hand never moves this fast or this far; past it the solver has blown up.
 MAX_SPEED_M_S = 200.0
@@ -27,6 +33,28 @@ def effective_inv_mass(model: SheetModel, control: GripControl) -> np.ndarray:
     """(N,) inverse masses with the gripped particles pinned (0)."""
     w = model.particle_inv_mass.copy()
     w[control.particle_ids] = 0.0
+    return w
+
+
+class _Work:
+    """A model's batches and the batched kernel's scratch (one per model and thread)."""
+
+    def __init__(self, model: SheetModel) -> None:
+        self.distance_batches = colour_batches(np.asarray(model.distance_colour_starts, dtype=np.int64))
+        self.hinge_batches = colour_batches(np.asarray(model.hinge_colour_starts, dtype=np.int64))
+        self.work = np.zeros(batched_work_size(model.particle_count, len(self.distance_batches), len(self.hinge_batches)))
+
+
+_local = threading.local()
+
+
+def _work(model: SheetModel) -> _Work:
+    cache = getattr(_local, "work", None)
+    if cache is None:
+        cache = _local.work = weakref.WeakKeyDictionary()
+    w = cache.get(model)
+    if w is None:
+        w = cache[model] = _Work(model)
     return w
 
 
@@ -44,9 +72,9 @@ def step(
     away; the state is then left as it was computed, for inspection.
     """
     spec = model.spec
-    check_compatible(model, state_in, control)
+    check_compatible(model, state_in, control, ids_checked=backend == "numba")
     if state_out is not state_in:
-        check_compatible(model, state_out, control)
+        check_compatible(model, state_out, control, ids_checked=True)
         state_out.particle_q[:] = state_in.particle_q
         state_out.particle_qd[:] = state_in.particle_qd
         state_out.hinge_rest_angle[:] = state_in.hinge_rest_angle
@@ -55,37 +83,57 @@ def step(
     q, qd = state_out.particle_q, state_out.particle_qd
     t0 = state_in.time_s
     t1 = t0 + spec.dt_s
-    w = effective_inv_mass(model, control)
+    ids = control.particle_ids
     grip_from = np.ascontiguousarray(control.targets(t0))
     grip_to = np.ascontiguousarray(control.targets(t1))
 
-    if backend == "numba":
+    if backend == "numba" and not model.rigid_distances:
+        work = _work(model)
+        if not batched_step_kernel(
+            q, qd, model.particle_inv_mass, ids, grip_from, grip_to,
+            model.distance_ids, model.distance_rest_len, model.distance_compliance, work.distance_batches,
+            model.hinge_ids, state_out.hinge_rest_angle, state_out.hinge_stiffness, work.hinge_batches,
+            model.solve_hinges, spec.gravity_m_s2, model.drag_rate_1_s, spec.dt_s, model.substeps, spec.iterations,
+            work.work,
+        ):
+            _check_ids(model, control)  # raises: an id is out of range
+    elif backend in ("numba", "numba-scalar"):
+        if backend == "numba":
+            _check_ids(model, control)
+        w = effective_inv_mass(model, control)
         step_kernel(
-            q, qd, w, control.particle_ids, grip_from, grip_to,
+            q, qd, w, ids, grip_from, grip_to,
             model.distance_ids, model.distance_rest_len, model.distance_compliance,
             model.rigid_distances, model.hinge_ids, state_out.hinge_rest_angle, state_out.hinge_stiffness, model.solve_hinges,
             spec.gravity_m_s2, model.drag_rate_1_s, spec.dt_s, model.substeps, spec.iterations,
             np.empty_like(q), np.empty(len(model.distance_ids)), np.empty(len(model.hinge_ids)),
         )
     elif backend == "numpy":
+        w = effective_inv_mass(model, control)
         h = spec.dt_s / model.substeps
         for s in range(model.substeps):
             u = (s + 1.0) / model.substeps
             substep_reference(
-                model, q, qd, w, control.particle_ids, grip_from + u * (grip_to - grip_from),
+                model, q, qd, w, ids, grip_from + u * (grip_to - grip_from),
                 state_out.hinge_rest_angle, state_out.hinge_stiffness, h,
             )
     else:
-        raise InvalidParameter("backend", backend, "'numba' or 'numpy'")
+        raise InvalidParameter("backend", backend, "'numba' or 'numpy' (or 'numba-scalar')")
 
     state_out.step = state_in.step + 1
     state_out.time_s = t1
-    check_finite(state_out)
+    finite, v2, reach = state_bounds(q, qd)
+    # Well inside the limits the numpy check cannot fail; near them it decides, as before.
+    if not finite or v2 > (0.99 * MAX_SPEED_M_S) ** 2 or reach > 0.99 * MAX_DISTANCE_M:
+        check_finite(state_out)
     return state_out
 
 
-def check_compatible(model: SheetModel, state: SheetState, control: GripControl) -> None:
-    """Raise InvalidParameter unless state and control fit the model (kernels trust them)."""
+def check_compatible(model: SheetModel, state: SheetState, control: GripControl, *, ids_checked: bool = False) -> None:
+    """Raise InvalidParameter unless state and control fit the model (kernels trust them).
+
+    ids_checked: the caller checks the grip's particle ids itself (the batched kernel does,
+    before it touches anything)."""
     n, h = model.particle_count, len(model.hinge_ids)
     for name, arr, shape in (
         ("state.particle_q", state.particle_q, (n, 3)),
@@ -95,6 +143,12 @@ def check_compatible(model: SheetModel, state: SheetState, control: GripControl)
     ):
         if arr.shape != shape or arr.dtype != np.float64 or not arr.flags.c_contiguous:
             raise InvalidParameter(name, f"{arr.dtype}{arr.shape}", f"a C-contiguous float64 array of shape {shape}")
+    if not ids_checked:
+        _check_ids(model, control)
+
+
+def _check_ids(model: SheetModel, control: GripControl) -> None:
+    n = model.particle_count
     ids = control.particle_ids
     if len(ids) and (ids.min() < 0 or ids.max() >= n):
         raise InvalidParameter("control.particle_ids", f"[{ids.min()}..{ids.max()}]", f"particle ids in 0..{n - 1}")

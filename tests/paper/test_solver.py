@@ -151,3 +151,40 @@ def test_a_hinge_with_no_stiffness_is_skipped_not_a_crash(physical_model, edge_g
     state.hinge_stiffness[:10] = 0.0
     run(physical_model, edge_grip(physical_model), 5, state=state, backend=backend)
     assert np.all(np.isfinite(state.particle_q))
+
+
+def test_the_batched_kernel_matches_the_scalar_one_with_creases_weak_hinges_and_iterations(physical_model):
+    """The vectorised colour batches are step_kernel's algorithm: the same sheet to rounding."""
+    from paperviz.paper import paper_preset, build_model
+
+    rng = np.random.default_rng(5)
+    for model in (physical_model, build_model(paper_preset("A4", iterations=3, substeps=2))):
+        assert model.solve_hinges and not model.rigid_distances
+        fast, slow = SheetState.rest(model), SheetState.rest(model)
+        bumps = rng.normal(0.0, 1e-3, model.particle_count)
+        for s in (fast, slow):
+            s.particle_q[:, 2] += bumps
+        h = len(model.hinge_ids)
+        for s in (fast, slow):
+            s.hinge_rest_angle[: h // 3] = 0.6  # creased: folded at rest
+            s.hinge_stiffness[h // 3: h // 3 + 7] = 0.0  # no stiffness: skipped
+        control = moving_grip(model)
+        for _ in range(30):
+            step(model, fast, fast, control)
+            step(model, slow, slow, control, backend="numba-scalar")
+        assert np.max(np.abs(fast.particle_q - model.particle_q_rest)) > 0.01  # it did move
+        assert np.max(np.abs(fast.particle_q - slow.particle_q)) < 1e-11
+        assert np.max(np.abs(fast.particle_qd - slow.particle_qd)) < 1e-8
+
+
+def test_the_polynomial_arctangent_is_within_two_ulp_everywhere():
+    import math
+
+    from paperviz.paper.kernels import atan2_poly
+
+    rng = np.random.default_rng(0)
+    ys = np.concatenate([rng.normal(size=20000), rng.normal(size=2000) * 1e-9, [0.0, -0.0, 1.0, -1.0]])
+    xs = np.concatenate([rng.normal(size=20000), np.abs(rng.normal(size=2000)), [1.0, -1.0, 0.0, 0.0]])
+    for y, x in zip(ys, xs):
+        ref = math.atan2(y, x)
+        assert abs(atan2_poly(y, x) - ref) <= 2 * np.spacing(abs(ref)) + 1e-300, (y, x)
