@@ -3,33 +3,48 @@
     .venv/bin/python bench/trial.py          # readable lines
     .venv/bin/python bench/trial.py --json   # one JSON object, last line of stdout
     .venv/bin/python bench/trial.py --quick  # skip the experiment
+
+Each trial runs `--repeats` times (default 3), the scenarios taking turns, and reports the
+median real-time factor: other work on the machine slows single runs by tens of percent.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 
 from paperviz.experiment import run_experiment
 from paperviz.trial import TrialConfig, run_trial
 
 TARGET_EXPERIMENT_S = 120.0
+TARGET_RTF = 2.0  # a trial with vision, one core, both operations
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     parser.add_argument("--quick", action="store_true", help="only the trial runner, not the experiment")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each trial; the median is reported")
     args = parser.parse_args()
 
     run_trial(TrialConfig("one-handed", "vision", "A4"))  # compile
-    rtf = {}
-    for scenario in ("one-handed", "two-handed"):
-        for mode in ("vision", "open-loop"):
-            r = run_trial(TrialConfig(scenario, mode, "A4"))  # type: ignore[arg-type]
-            rtf[f"{scenario}/{mode}"] = round(r.rtf, 3)
-    out = {"rtf_vision": rtf["one-handed/vision"], "rtf": rtf}
+    runs: dict[str, list[float]] = {}
+    for _ in range(max(1, args.repeats)):
+        for scenario in ("one-handed", "two-handed"):
+            for mode in ("vision", "open-loop"):
+                r = run_trial(TrialConfig(scenario, mode, "A4"))  # type: ignore[arg-type]
+                runs.setdefault(f"{scenario}/{mode}", []).append(r.rtf)
+    rtf = {k: round(statistics.median(v), 3) for k, v in runs.items()}
+    out = {
+        "rtf_vision": rtf["one-handed/vision"],
+        "rtf_vision_two_handed": rtf["two-handed/vision"],
+        "rtf_vision_one_handed": rtf["one-handed/vision"],
+        "target_rtf": TARGET_RTF,
+        "rtf": rtf,
+        "repeats": max(1, args.repeats),
+    }
     if not args.quick:
         t0 = time.perf_counter()
         run_experiment(30, 0)
@@ -39,7 +54,8 @@ def main() -> None:
         print(json.dumps(out))
         return
     for k, v in rtf.items():
-        print(f"  trial {k:<22} {v:5.2f}× real time")
+        print(f"  trial {k:<22} {v:5.2f}× real time (median of {out['repeats']})")
+    print(f"  target with vision, both operations: ≥ {TARGET_RTF:.1f}×")
     if "experiment_s" in out:
         print(f"  experiment 30×2 trials, both cores: {out['experiment_s']:.1f} s (target < {TARGET_EXPERIMENT_S:.0f} s)")
 
