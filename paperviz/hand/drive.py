@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from paperviz.errors import InvalidParameter
@@ -76,17 +77,20 @@ class _FingerServos:
         local = self.home_tips - np.array([f.base for f in rig.fingers])
         self._home_uv = np.stack([np.einsum("ij,ij->i", local, self._forward), local[:, 2]], axis=1)
         self._elbow = [1 if q[1] >= 0 else -1 for q in rig.home_q]
-        # Per finger (l1, l2, base, forward) as floats, for the forward kinematics of tip_offsets.
-        self._links = [(*f.link_lengths_m, f.base, f.forward) for f in rig.fingers]
+        # Per finger (l1, l2, base, forward), for the forward kinematics of tip_offsets.
+        self._links = np.array([(*f.link_lengths_m, *f.base, *f.forward) for f in rig.fingers])
+        self._home_q = rig.home()
 
     def joint_targets(self, offsets: np.ndarray, arm_rad: float | None) -> np.ndarray:
         """(J,) set-points putting each pad at home + offsets (F, 3) (in its finger's plane,
         in the hand's frame)."""
-        q = self.rig.home()
+        q = self._home_q.copy()
+        rows = offsets.tolist()
         for i, spec in enumerate(self.rig.fingers):
-            if np.any(offsets[i]):
-                u, v = self._home_uv[i] + (float(offsets[i] @ self._forward[i]), float(offsets[i, 2]))
-                q[self.rig.finger_slice(i)] = planar_ik(spec, u, v, self._elbow[i])
+            x, y, z = rows[i]
+            if x or y or z:  # np.any
+                u, v = self._home_uv[i] + (float(offsets[i] @ self._forward[i]), z)
+                q[2 * i: 2 * i + 2] = planar_ik(spec, u, v, self._elbow[i])
         if arm_rad is not None:
             q[-1] = arm_rad
         return q
@@ -97,16 +101,25 @@ class _FingerServos:
 
     def tip_offsets(self) -> np.ndarray:
         """(F, 3) pad offsets from home in the hand's frame, at the joints' angles now."""
-        q = self.servo.q.tolist()
-        tips = []
-        cos, sin = math.cos, math.sin
-        # fingertip_home of every finger, the same operations on floats.
-        for i, (l1, l2, (bx, by, bz), (fx, fy, fz)) in enumerate(self._links):
-            q0, q1 = q[2 * i], q[2 * i + 1]
-            u = l1 * cos(q0) + l2 * cos(q0 + q1)
-            v = l1 * sin(q0) + l2 * sin(q0 + q1)
-            tips.append((bx + u * fx + v * 0.0, by + u * fy + v * 0.0, bz + u * fz + v * 1.0))
-        return np.array(tips) - self.home_tips
+        out = np.empty((len(self._links), 3))
+        _tip_offsets(self.servo.q, self._links, self.home_tips, out)
+        return out
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _tip_offsets(q, links, home_tips, out):
+    # fingertip_home of every finger minus its home tip, the same operations: rows of links
+    # are (l1, l2, base, forward); base + u·forward + v·ẑ component by component.
+    for i in range(links.shape[0]):
+        l1 = links[i, 0]
+        l2 = links[i, 1]
+        q0 = q[2 * i]
+        q1 = q[2 * i + 1]
+        u = l1 * math.cos(q0) + l2 * math.cos(q0 + q1)
+        v = l1 * math.sin(q0) + l2 * math.sin(q0 + q1)
+        out[i, 0] = links[i, 2] + u * links[i, 5] + v * 0.0 - home_tips[i, 0]
+        out[i, 1] = links[i, 3] + u * links[i, 6] + v * 0.0 - home_tips[i, 1]
+        out[i, 2] = links[i, 4] + u * links[i, 7] + v * 1.0 - home_tips[i, 2]
 
 
 class OneHandDrive:
@@ -168,11 +181,13 @@ class OneHandDrive:
     def pose(self) -> dict[str, float]:
         """The pose the joints are at now."""
         off = self.fingers.tip_offsets()
-        return {
-            "pitch_rad": float(self.servo.q[-1]),
-            "middle_m": float(off[self.middle, 2]),
-            "corners_m": float(-off[self.corners, 2].mean()),
-        }
+        rows = off.tolist()
+        if len(self.corners) == 2:
+            c0, c1 = (rows[i][2] for i in self.corners)
+            corners = ((0.0 + c0) + c1) / 2.0  # what numpy's mean of the two computes
+        else:
+            corners = float(off[self.corners, 2].mean())
+        return {"pitch_rad": float(self.servo.q[-1]), "middle_m": rows[self.middle][2], "corners_m": -corners}
 
 
 class TwoHandDrive:
@@ -225,11 +240,13 @@ class TwoHandDrive:
         w0, w1, w2, w3 = self.wrist.q.tolist()
         off = self.fingers.tip_offsets().tolist()
         (ol, orr), (il, ir) = (off[i] for i in self.outer), (off[i] for i in self.inner)
-        rel = np.array([[il[0] - ol[0], il[1] - ol[1], il[2] - ol[2]], [ir[0] - orr[0], ir[1] - orr[1], ir[2] - orr[2]]])
-        # The same operations as on the (2,) arrays: inward·(wrist x + outer x), wrist z + outer z.
+        # The operations of the (2,) arrays inward·(wrist x + outer x), wrist z + outer z and
+        # arctan2(rel z, column + inward·rel x) with rel = inner − outer, on floats.
+        s = self.column_m
         inward = np.array([1.0 * (w0 + ol[0]), -1.0 * (w2 + orr[0])])
         lift = np.array([w1 + ol[2], w3 + orr[2]])
-        tilt = np.arctan2(rel[:, 2], self.column_m + self.inward * rel[:, 0])
+        tilt = np.arctan2(np.array([il[2] - ol[2], ir[2] - orr[2]]),
+                          np.array([s + 1.0 * (il[0] - ol[0]), s + -1.0 * (ir[0] - orr[0])]))
         return {"inward_m": inward, "lift_m": lift, "tilt_rad": tilt}
 
     @property

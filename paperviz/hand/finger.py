@@ -344,18 +344,21 @@ def solve_ik(spec: FingerSpec, target: np.ndarray, elbow: int = 1, hand: Pose | 
     return planar_ik(spec, float(local @ f), float(local[2]), elbow, shown)
 
 
+def _shown(u: float, v: float, shown: object) -> object:
+    return (round(u, 6), round(v, 6)) if shown is None else shown
+
+
 def planar_ik(spec: FingerSpec, u: float, v: float, elbow: int = 1, shown: object = None) -> np.ndarray:
     """(2,) joint angles (rad) putting the fingertip u m along `forward` and v m above joint 0
     (the finger's own plane, hand at home): solve_ik without the frame change, for a servo
     loop that already works in the plane. Raises InvalidParameter as solve_ik does."""
-    shown = (round(u, 6), round(v, 6)) if shown is None else shown
     r = math.hypot(u, v)
     l1, l2 = spec.link_lengths_m
     r_min, r_max = spec.reach_m
     eps = 1e-12
     if r > r_max + eps or r < r_min - eps:
         raise InvalidParameter(
-            "target", shown,
+            "target", _shown(u, v, shown),
             f"within reach of finger {spec.name!r}, {r_min * 1e3:.1f}–{r_max * 1e3:.1f} mm from joint 0 "
             f"(it is {r * 1e3:.1f} mm away: out of reach)",
         )
@@ -371,7 +374,7 @@ def planar_ik(spec: FingerSpec, u: float, v: float, elbow: int = 1, shown: objec
     for j, (qj, lo, hi) in enumerate(((q0, a0, b0), (q1, a1, b1))):
         if not lo - eps <= qj <= hi + eps:
             raise InvalidParameter(
-                "target", shown,
+                "target", _shown(u, v, shown),
                 f"reachable within the joint limits of finger {spec.name!r} (elbow {elbow:+d}): joint {j} "
                 f"would be {qj:.3f} rad, beyond its limits [{lo:.3f}, {hi:.3f}] rad",
             )
