@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from numbers import Integral
 
 import cv2
+import numba
 import numpy as np
 
 from paperviz.errors import FrameError, InvalidParameter
@@ -574,6 +575,7 @@ class SelfWindowTracker:
         self._samples = np.empty((self._state.count, sub, sub), np.uint8)
         self._sample_views = list(self._samples)
         self._sample_ranks = (_rank(settings.dark_percentile, sub * sub), _rank(settings.bright_percentile, sub * sub))
+        self._hits = np.empty((self._state.count, 2))
 
     @property
     def settings(self) -> TrackerSettings:
@@ -605,6 +607,27 @@ class SelfWindowTracker:
             and frame.flags.c_contiguous
         ):
             frame = check_frame(frame, s.frame_shape)
+        st = self._state
+        rows, cols = frame.shape
+        win = s.window_px
+        half = win // 2
+        u, v, found = st.u, st.v, st.found
+        m = st.count
+        if s.threshold is None and all(found):
+            # The usual frame in one kernel call: every window inside the frame and apart from
+            # the others, contrast enough, the seeded blob found. Anything else: the steps below.
+            hits = self._hits
+            if _all_windows_hit(frame, np.array(u), np.array(v), win, self._sample_ranks[0], self._sample_ranks[1],
+                                s.min_contrast, s.min_area_px, s.max_area_px, self._stack, hits):
+                nu = hits[:, 0].tolist()
+                nv = hits[:, 1].tolist()
+                return st.finish(nu, nv, [True] * m, [math.hypot(nu[i] - u[i], nv[i] - v[i]) for i in range(m)])
+        return self._update_steps(frame)
+
+    def _update_steps(self, frame: np.ndarray) -> TrackResult:
+        # update() step by step, for a checked frame (the kernel's shortcut is the same as these
+        # steps whenever it applies: tests compare the two).
+        s = self._settings
         st = self._state
         rows, cols = frame.shape
         win = s.window_px
@@ -794,6 +817,51 @@ class SelfWindowTracker:
             if d < best_d and d <= reach:
                 best, best_d = (cu, cv), d
         return best
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _all_windows_hit(frame, u, v, win, k_dark, k_bright, min_contrast, min_area, max_area, stack, hits):
+    """SelfWindowTracker.update's first two steps for M found markers at (u, v) (M,), when
+    they go the usual way: no two windows overlap, each win×win window lies inside the frame,
+    its dark and bright levels (ranks k_dark, k_bright of every other row and column, as the
+    partition finds them) differ by min_contrast, and seeded_blob finds the dot. Then hits
+    (M, 2) gets the centres and it returns True; else False, and the caller does it all."""
+    m = u.shape[0]
+    rows, cols = frame.shape
+    half = win // 2
+    for i in range(m - 1):
+        for j in range(i + 1, m):
+            if -win < u[j] - u[i] < win and -win < v[j] - v[i] < win:
+                return False
+    hist = np.empty(256, dtype=np.int64)
+    for i in range(m):
+        x0 = math.floor(u[i] + 0.5) - half
+        y0 = math.floor(v[i] + 0.5) - half
+        if x0 < 0 or y0 < 0 or x0 + win > cols or y0 + win > rows:
+            return False
+        hist[:] = 0
+        for y in range(y0, y0 + win, 2):
+            for x in range(x0, x0 + win, 2):
+                hist[frame[y, x]] += 1
+        dark = -1
+        bright = -1
+        count = 0
+        for level in range(256):
+            count += hist[level]
+            if dark < 0 and count > k_dark:
+                dark = level
+            if count > k_bright:
+                bright = level
+                break
+        if bright - dark < min_contrast:
+            return False
+        cut = (dark + bright + 1) // 2 - 1
+        bu, bv = seeded_blob(frame[y0:y0 + win, x0:x0 + win], cut, u[i] - x0, v[i] - y0, min_area, max_area, stack)
+        if bu != bu:  # NaN: no dot there by the quick test
+            return False
+        hits[i, 0] = x0 + bu
+        hits[i, 1] = y0 + bv
+    return True
 
 
 def _spacing(u: list[float], v: list[float], found: list[bool]) -> float:

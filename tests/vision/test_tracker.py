@@ -421,3 +421,21 @@ def test_a_lost_marker_does_not_take_a_lost_neighbours_dot():
         assert errors(result, dots)[1] < 0.3
     result = tracker.update(render(dots))
     assert result.all_found and errors(result, dots).max() < 0.3
+
+
+@pytest.mark.parametrize("scenario, noisy", [("precurve-down", False), ("swing-fast", True)])
+def test_the_one_call_shortcut_tracks_exactly_as_the_steps_do(scenario, noisy):
+    """update() takes a kernel shortcut on the usual frame; it must be the same as the steps."""
+    from paperviz.vision.render import RenderOptions
+    from scenario_watch import watch
+
+    options = RenderOptions(noise_sigma=10.0, blur_sigma_px=1.0) if noisy else None
+    w = watch(scenario, 0, options, keep_frames=True)
+    assert len(w.frames) > 100
+    for edge in w.results[0].edges:
+        fast, steps = SelfWindowTracker(edge.track.uv), SelfWindowTracker(edge.track.uv)
+        for frame in w.frames[1:]:
+            a, b = fast.update(frame), steps._update_steps(frame)
+            np.testing.assert_array_equal(a.uv, b.uv)
+            np.testing.assert_array_equal(a.found, b.found)
+            assert (a.newly_lost, a.reacquired) == (b.newly_lost, b.reacquired)
