@@ -11,6 +11,9 @@ import math
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 NEAR_M = 0.01  # triangles with a vertex nearer than this to the camera plane are skipped
 
@@ -111,6 +114,146 @@ def fill_triangle(img, zbuf, spans, bbox, u0, v0, w0, u1, v1, w1, u2, v2, w2, le
         bbox[3] = max(bbox[3], y)
 
 
+SPAN_LANES = 16  # pixels one vector step of a span covers
+
+
+@intrinsic
+def _span_chunk(typingctx, zbuf, img, y, x0, valid, i0, start, step, level, decal):
+    """SPAN_LANES pixels of a span from (x0, y) as one vector step of fill_triangle's pixel
+    loop: lane k is pixel i0 + k of the span, w = start + step·float32(i0 + k), and only the
+    `valid` first lanes may change (the others write back what they read), so the caller
+    keeps x0 + SPAN_LANES within the row. A span of a triangle is ~10 pixels: the scalar
+    loop (LLVM's vector loop needs 32) spent most of a frame there."""
+    sig = types.void(zbuf, img, y, x0, valid, i0, start, step, level, decal)
+
+    def codegen(context, builder, signature, args):
+        zty, ity = signature.args[0], signature.args[1]
+        zarr = context.make_array(zty)(context, builder, args[0])
+        iarr = context.make_array(ity)(context, builder, args[1])
+        y_, x0_, valid_, i0_, start_, step_, level_, decal_ = args[2:]
+        vf = ir.VectorType(ir.FloatType(), SPAN_LANES)
+        vi8 = ir.VectorType(ir.IntType(8), SPAN_LANES)
+        vi64 = ir.VectorType(ir.IntType(64), SPAN_LANES)
+        zero32 = ir.Constant(ir.IntType(32), 0)
+        broadcast = ir.Constant(ir.VectorType(ir.IntType(32), SPAN_LANES), [0] * SPAN_LANES)
+
+        def splat(value, vty):
+            undef = ir.Constant(vty, ir.Undefined)
+            return builder.shuffle_vector(builder.insert_element(undef, value, zero32), undef, broadcast)
+
+        iota = ir.Constant(vi64, list(range(SPAN_LANES)))
+        mask = builder.icmp_signed("<", iota, splat(valid_, vi64))
+        # The same two roundings as the scalar start + step * np.float32(i).
+        w = builder.fadd(splat(start_, vf), builder.fmul(splat(step_, vf), builder.sitofp(builder.add(iota, splat(i0_, vi64)), vf)))
+        zptr = builder.bitcast(cgutils.get_item_pointer(context, builder, zty, zarr, [y_, x0_], wraparound=False), ir.PointerType(vf))
+        iptr = builder.bitcast(cgutils.get_item_pointer(context, builder, ity, iarr, [y_, x0_], wraparound=False), ir.PointerType(vi8))
+        z = builder.load(zptr, align=4)
+        px = builder.load(iptr, align=1)
+        lvl = splat(level_, vi8)
+        with builder.if_else(builder.icmp_unsigned("!=", decal_, ir.Constant(decal_.type, 0))) as (as_decal, as_opaque):
+            with as_decal:  # depth test only
+                near = builder.and_(builder.fcmp_ordered(">=", w, z), mask)
+                builder.store(builder.select(near, lvl, px), iptr, align=1)
+            with as_opaque:  # depth test and depth write
+                near = builder.and_(builder.fcmp_ordered(">", w, z), mask)
+                builder.store(builder.select(near, w, z), zptr, align=4)
+                builder.store(builder.select(near, lvl, px), iptr, align=1)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@numba.njit(cache=True, boundscheck=False, error_model="numpy")
+def fill_triangle_rows(img, zbuf, spans, bbox, u0, v0, w0, u1, v1, w1, u2, v2, w2, level, mode, row_lo, row_hi):
+    """fill_triangle, pixel for pixel the same (the same arithmetic, the same results in img,
+    zbuf, spans and bbox), faster: the span of every row first, in a loop LLVM vectorises,
+    then the pixels SPAN_LANES at a time. row_lo, row_hi: (H,) int64 scratch."""
+    height, width = img.shape
+    area = (u1 - u0) * (v2 - v0) - (u2 - u0) * (v1 - v0)
+    if not abs(area) > 1e-12:  # also rejects NaN
+        return
+    minx = int(math.ceil(max(min(u0, min(u1, u2)), 0.0)))
+    maxx = int(math.floor(min(max(u0, max(u1, u2)), width - 1.0)))
+    miny = int(math.ceil(max(min(v0, min(v1, v2)), 0.0)))
+    maxy = int(math.floor(min(max(v0, max(v1, v2)), height - 1.0)))
+    if minx > maxx or miny > maxy:
+        return
+    inv = 1.0 / area
+    a0 = -(v2 - v1) * inv
+    b0 = (u2 - u1) * inv
+    c0 = ((v2 - v1) * u1 - (u2 - u1) * v1) * inv
+    a1 = -(v0 - v2) * inv
+    b1 = (u0 - u2) * inv
+    c1 = ((v0 - v2) * u2 - (u0 - u2) * v2) * inv
+    a2 = -(v1 - v0) * inv
+    b2 = (u1 - u0) * inv
+    c2 = ((v1 - v0) * u0 - (u1 - u0) * v0) * inv
+    aw = a0 * w0 + a1 * w1 + a2 * w2
+    bw = b0 * w0 + b1 * w1 + b2 * w2
+    cw = c0 * w0 + c1 * w1 + c2 * w2
+    step = np.float32(aw)
+    flo = float(minx)
+    fhi = float(maxx)
+    rows = maxy - miny + 1
+    # Pass 1: each row's [first, last] column where all three barycentrics are >= 0 (an
+    # empty row gets first > last); fill_triangle's branches as selects.
+    for k in range(rows):
+        y = miny + k
+        r0 = b0 * y + c0
+        r1 = b1 * y + c1
+        r2 = b2 * y + c2
+        t0 = -r0 / a0
+        t1 = -r1 / a1
+        t2 = -r2 / a2
+        lo = flo
+        hi = fhi
+        lo = max(lo, t0) if a0 > 0.0 else lo
+        hi = min(hi, t0) if a0 < 0.0 else hi
+        lo = max(lo, t1) if a1 > 0.0 else lo
+        hi = min(hi, t1) if a1 < 0.0 else hi
+        lo = max(lo, t2) if a2 > 0.0 else lo
+        hi = min(hi, t2) if a2 < 0.0 else hi
+        off = (a0 == 0.0 and r0 < 0.0) or (a1 == 0.0 and r1 < 0.0) or (a2 == 0.0 and r2 < 0.0) or lo > hi
+        row_lo[k] = int(math.ceil(lo)) if not off else 1
+        row_hi[k] = int(math.floor(hi)) if not off else 0
+    # Pass 2: the pixels.
+    bx0, by0, bx1, by1 = bbox[0], bbox[1], bbox[2], bbox[3]
+    for k in range(rows):
+        xs = row_lo[k]
+        xe = row_hi[k]
+        if xs > xe:
+            continue
+        y = miny + k
+        if xs < spans[y, 0]:
+            spans[y, 0] = xs
+        if xe > spans[y, 1]:
+            spans[y, 1] = xe
+        start = np.float32(bw * y + cw + aw * xs)
+        n = xe - xs + 1
+        if xs + (n + SPAN_LANES - 1) // SPAN_LANES * SPAN_LANES <= width:
+            for c in range(0, n, SPAN_LANES):
+                _span_chunk(zbuf, img, y, xs + c, n - c, c, start, step, level, mode != OPAQUE)
+        else:  # the last lanes would leave the row: one pixel at a time, as fill_triangle
+            zr = zbuf[y, xs:xe + 1]
+            ir_ = img[y, xs:xe + 1]
+            if mode == OPAQUE:
+                for i in range(n):
+                    wv = start + step * np.float32(i)
+                    zo = zr[i]
+                    nearer = wv > zo
+                    zr[i] = wv if nearer else zo
+                    ir_[i] = level if nearer else ir_[i]
+            else:
+                for i in range(n):
+                    wv = start + step * np.float32(i)
+                    ir_[i] = level if wv >= zr[i] else ir_[i]
+        bx0 = min(bx0, xs)
+        bx1 = max(bx1, xe)
+        by0 = min(by0, y)
+        by1 = max(by1, y)
+    bbox[0], bbox[1], bbox[2], bbox[3] = bx0, by0, bx1, by1
+
+
 @numba.njit(cache=True, boundscheck=False)
 def _to_pixels(p, rot, eye, fx, fy, cx, cy, bias):
     # World point → (u, v, 1/(z − bias)); w = −1 marks a point too near or behind the camera.
@@ -165,6 +308,8 @@ def render_scene(
     uvw: (N, 3) scratch for projected particles.
     """
     clear_region(img, zbuf, spans, bbox, background)
+    row_lo = np.empty(img.shape[0], dtype=np.int64)
+    row_hi = np.empty(img.shape[0], dtype=np.int64)
     n = q.shape[0]
     for i in range(n):
         u, v, w = _to_pixels(q[i], rot, eye, fx, fy, cx, cy, 0.0)
@@ -196,12 +341,12 @@ def render_scene(
         if nx * (eye[0] - q[i0, 0]) + ny * (eye[1] - q[i0, 1]) + nz * (eye[2] - q[i0, 2]) < 0.0:
             shade *= back_factor
         level = np.uint8(min(max(shade + 0.5, 0.0), 255.0))
-        fill_triangle(
+        fill_triangle_rows(
             img, zbuf, spans, bbox,
             uvw[i0, 0], uvw[i0, 1], uvw[i0, 2],
             uvw[i1, 0], uvw[i1, 1], uvw[i1, 2],
             uvw[i2, 0], uvw[i2, 1], uvw[i2, 2],
-            level, OPAQUE,
+            level, OPAQUE, row_lo, row_hi,
         )
     # The dots, printed on the top side.
     stride = dot_segments + 1
@@ -258,12 +403,12 @@ def render_scene(
             continue
         for k in range(1, stride):
             k2 = k + 1 if k + 1 < stride else 1
-            fill_triangle(
+            fill_triangle_rows(
                 img, zbuf, spans, bbox,
                 pix[0, 0], pix[0, 1], pix[0, 2],
                 pix[k, 0], pix[k, 1], pix[k, 2],
                 pix[k2, 0], pix[k2, 1], pix[k2, 2],
-                mlevel, DECAL,
+                mlevel, DECAL, row_lo, row_hi,
             )
     # Occluders in front of (or behind) the sheet.
     for o in range(occ_levels.shape[0]):
@@ -282,12 +427,12 @@ def render_scene(
         if not ok:
             continue
         for k in range(1, m - 1):
-            fill_triangle(
+            fill_triangle_rows(
                 img, zbuf, spans, bbox,
                 poly[0, 0], poly[0, 1], poly[0, 2],
                 poly[k, 0], poly[k, 1], poly[k, 2],
                 poly[k + 1, 0], poly[k + 1, 1], poly[k + 1, 2],
-                occ_levels[o], OPAQUE,
+                occ_levels[o], OPAQUE, row_lo, row_hi,
             )
 
 

@@ -339,3 +339,34 @@ def test_the_fast_renderer_matches_a_brute_force_reference(model):
 def test_bad_render_input_is_refused(model, camera, make):
     with pytest.raises(InvalidParameter):
         make(model, camera)
+
+
+def test_the_two_pass_fill_draws_exactly_what_fill_triangle_draws():
+    """render_scene fills rows SPAN_LANES pixels at a time; every pixel, depth, span and the
+    box must be fill_triangle's, for overlapping, clipped, thin and degenerate triangles."""
+    from paperviz.vision import render_kernels as rk
+
+    rng = np.random.default_rng(4)
+    h, w = 120, 160
+    bufs = []
+    for _ in range(2):
+        bufs.append((np.full((h, w), 40, np.uint8), np.zeros((h, w), np.float32),
+                     np.tile(np.array([w, -1], dtype=np.int64), (h, 1)), np.array([w, h, -1, -1], dtype=np.int64)))
+    row_lo, row_hi = np.empty(h, dtype=np.int64), np.empty(h, dtype=np.int64)
+    for k in range(3000):
+        centre = rng.uniform([-20, -20], [w + 20, h + 20])
+        size = rng.choice([0.3, 3.0, 20.0, 80.0])
+        uv = centre + rng.normal(0.0, size, (3, 2))
+        if k % 50 == 0:
+            uv[2] = uv[0] + 0.5 * (uv[1] - uv[0])  # degenerate: on a line
+        if k % 7 == 0:
+            uv[1, 1] = uv[0, 1]  # an edge along a row
+        inv_depth = rng.uniform(0.5, 2.0, 3)
+        level = np.uint8(rng.integers(0, 256))
+        mode = rk.DECAL if k % 5 == 0 else rk.OPAQUE
+        args = [a for p in range(3) for a in (uv[p, 0], uv[p, 1], inv_depth[p])]
+        rk.fill_triangle(*bufs[0], *args, level, mode)
+        rk.fill_triangle_rows(*bufs[1], *args, level, mode, row_lo, row_hi)
+    for a, b in zip(*bufs):
+        np.testing.assert_array_equal(a, b)
+    assert (bufs[0][1] > 0).mean() > 0.5  # most of the frame was drawn, much of it more than once
