@@ -487,7 +487,7 @@ def _work_views(work, n, bd, bh):
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath=_FM)
-def _project_distances(g, cst, lam, off, lo, n, dq):
+def _project_distances(g, cst, lam, off, lo, n, dq, use_lam):
     # XPBD distance (C = |xa − xb| − L) for one batch: rows of g hold xa − xb, cst the
     # constants at off (rest, α̃, 1/(wa + wb + α̃), wa, wb), lam the λ at lo; dq gets Δxa,
     # −Δxb and the new λ. Tail lanes past n (to the SIMD width) compute on stale, finite rows
@@ -498,7 +498,7 @@ def _project_distances(g, cst, lam, off, lo, n, dq):
         dz = g[2 * BATCH + j]
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
         ok = length >= 1e-12
-        lm = lam[lo + j]
+        lm = lam[lo + j] if use_lam else 0.0
         dl = (cst[off + D_REST * BATCH + j] - length - cst[off + D_ALPHA * BATCH + j] * lm) * cst[off + D_INV * BATCH + j]
         dl = dl if ok else 0.0
         dq[6 * BATCH + j] = lm + dl
@@ -514,7 +514,7 @@ def _project_distances(g, cst, lam, off, lo, n, dq):
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath=_FM)
-def _project_hinges(g, cst, lam, off, lo, n, dq):
+def _project_hinges(g, cst, lam, off, lo, n, dq, use_lam):
     # XPBD dihedral (C = θ − θ0, gradients after Bridson et al. 2003, as _solve_hinges) for
     # one batch: rows of g hold the edge e = p1 − p0 and the wings a = p2 − p0, b = p3 − p0;
     # cst the constants at off (rest, α̃, active, w0..w3), lam the λ at lo; dq gets
@@ -572,7 +572,7 @@ def _project_hinges(g, cst, lam, off, lo, n, dq):
         w2 = cst[off + (H_W0 + 2) * BATCH + j]
         w3 = cst[off + (H_W0 + 3) * BATCH + j]
         al = cst[off + H_ALPHA * BATCH + j]
-        lm = lam[lo + j]
+        lm = lam[lo + j] if use_lam else 0.0
         # The wing gradients |e|·nA/|nA|², |e|·nB/|nB|² have squared norms |e|²/|nA|², |e|²/|nB|².
         denom = (
             w0 * (g0x * g0x + g0y * g0y + g0z * g0z)
@@ -603,7 +603,7 @@ def _project_hinges(g, cst, lam, off, lo, n, dq):
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False)
-def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq):
+def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
     n = k1 - k0
     for j in range(n):
         a = numba.uint64(ids[k0 + j, 0])
@@ -612,7 +612,7 @@ def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq):
         g[BATCH + j] = q[a, 1] - q[c, 1]
         g[2 * BATCH + j] = q[a, 2] - q[c, 2]
     lo = b * BATCH
-    _project_distances(g, cst, lam, b * D_ROWS * BATCH, lo, (n + 3) & ~3, dq)
+    _project_distances(g, cst, lam, b * D_ROWS * BATCH, lo, (n + 3) & ~3, dq, use_lam)
     for j in range(n):
         a = numba.uint64(ids[k0 + j, 0])
         c = numba.uint64(ids[k0 + j, 1])
@@ -622,11 +622,12 @@ def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq):
         q[c, 0] -= dq[3 * BATCH + j]
         q[c, 1] -= dq[4 * BATCH + j]
         q[c, 2] -= dq[5 * BATCH + j]
-        lam[lo + j] = dq[6 * BATCH + j]
+        if use_lam:
+            lam[lo + j] = dq[6 * BATCH + j]
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False)
-def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq):
+def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
     n = k1 - k0
     for j in range(n):
         k = k0 + j
@@ -640,7 +641,7 @@ def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq):
             g[(3 + d) * BATCH + j] = q[i2, d] - p0
             g[(6 + d) * BATCH + j] = q[i3, d] - p0
     lo = b * BATCH
-    _project_hinges(g, cst, lam, b * H_ROWS * BATCH, lo, (n + 3) & ~3, dq)
+    _project_hinges(g, cst, lam, b * H_ROWS * BATCH, lo, (n + 3) & ~3, dq, use_lam)
     for j in range(n):
         k = k0 + j
         i0 = numba.uint64(ids[k, 0])
@@ -652,7 +653,8 @@ def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq):
             q[i1, d] += dq[(3 + d) * BATCH + j]
             q[i2, d] += dq[(6 + d) * BATCH + j]
             q[i3, d] += dq[(9 + d) * BATCH + j]
-        lam[lo + j] = dq[12 * BATCH + j]
+        if use_lam:
+            lam[lo + j] = dq[12 * BATCH + j]
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False)
@@ -723,14 +725,16 @@ def batched_step_kernel(
         for j in range(grip_ids.shape[0]):
             for d in range(3):
                 q[grip_ids[j], d] = grip_from[j, d] + u * (grip_to[j, d] - grip_from[j, d])
-        lam_d[:] = 0.0
-        lam_h[:] = 0.0
+        use_lam = iterations > 1  # with one, every λ starts and stays at 0: no need to keep them
+        if use_lam:
+            lam_d[:] = 0.0
+            lam_h[:] = 0.0
         for _ in range(iterations):
             for b in range(bd):
-                _distance_batch(q, dist_ids, dc, lam_d, b, dist_batches[b, 0], dist_batches[b, 1], g, dq)
+                _distance_batch(q, dist_ids, dc, lam_d, b, dist_batches[b, 0], dist_batches[b, 1], g, dq, use_lam)
             if solve_hinges:
                 for b in range(bh):
-                    _hinge_batch(q, hinge_ids, hc, lam_h, b, hinge_batches[b, 0], hinge_batches[b, 1], g, dq)
+                    _hinge_batch(q, hinge_ids, hc, lam_h, b, hinge_batches[b, 0], hinge_batches[b, 1], g, dq, use_lam)
         for i in range(n):
             for d in range(3):
                 qd[i, d] = (q[i, d] - prev[i, d]) / h
