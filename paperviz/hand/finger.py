@@ -294,7 +294,8 @@ def pad_normal(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -> np.
 def fingertip_frame(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -> Pose:
     """The pad frame: origin at the fingertip, columns (depth along link 2, width, normal)."""
     q0, q1 = _joints(q)
-    fx, fy, fz = spec.forward
+    (bx, by, bz), (fx, fy, fz) = spec.base, spec.forward
+    l1, l2 = spec.link_lengths_m
     phi = q0 + q1
     c, s = math.cos(phi), math.sin(phi)
     # depth = cos φ·f + sin φ·ẑ; normal = side·(−sin φ·f + cos φ·ẑ); width = normal × depth.
@@ -303,8 +304,12 @@ def fingertip_frame(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -
     ms = -s
     n0, n1, n2 = side * (ms * fx + c * 0.0), side * (ms * fy + c * 0.0), side * (ms * fz + c * 1.0)
     w0, w1, w2 = n1 * d2 - n2 * d1, n2 * d0 - n0 * d2, n0 * d1 - n1 * d0
-    home = Pose._of(np.array([[d0, w0, n0], [d1, w1, n1], [d2, w2, n2]]), fingertip_home(spec, (q0, q1)))
-    return _hand(hand).compose(home)
+    # The tip as fingertip_home has it (cos(q0 + q1) is c), then hand ∘ home as compose does.
+    u = l1 * math.cos(q0) + l2 * c
+    v = l1 * math.sin(q0) + l2 * s
+    tip = np.array([bx + u * fx + v * 0.0, by + u * fy + v * 0.0, bz + u * fz + v * 1.0])
+    h = _hand(hand)
+    return Pose._of(h.rotation @ np.array([[d0, w0, n0], [d1, w1, n1], [d2, w2, n2]]), h.rotation @ tip + h.translation)
 
 
 def fingertip_jacobian(spec: FingerSpec, q: np.ndarray, hand: Pose | None = None) -> np.ndarray:
