@@ -1,19 +1,26 @@
-# paperviz: `make demo` runs the main job, `make test` the whole suite.
+# paperviz: `make serve` runs the web server, `make test` the whole suite.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+PIP := $(BIN)/python -m pip --disable-pip-version-check -qq
 
-.PHONY: setup test demo bench clean
+.PHONY: setup serve test demo bench clean
 
 setup: $(STAMP)
 
-# Reinstall only when the project description changes.
+# Reinstall only when the project description changes. pip's -qq keeps the screen for what
+# matters: its errors, and ours.
 $(STAMP): pyproject.toml
-	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
-	touch $(STAMP)
+	@echo "Installing paperviz and what it needs into $(VENV) (the first time takes a few minutes)…"
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@$(PIP) install --upgrade pip
+	@$(PIP) install -e '.[test]'
+	@touch $(STAMP)
+	@echo "Installed."
+
+serve: setup
+	$(BIN)/paperviz serve
 
 test: setup
 	$(BIN)/python -m pytest -q

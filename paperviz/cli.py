@@ -134,7 +134,7 @@ def _run_option(field: str) -> Any:
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: validate, demo, run, inspect, convert, experiment (docs/cli.md)."""
+    """Subcommands: serve, validate, demo, run, inspect, convert, experiment (docs/cli.md)."""
 
 
 @app.command()
@@ -404,6 +404,22 @@ def convert(
         "no frames, no curvature")
     typer.echo(f"{report.out}: {counts} from {report.bag.name} ({report.duration_ns / 1e9:.2f} s, "
                f"{len(report.skipped)} bag topics not imported; {curvature})")
+
+
+def _plugged_in() -> None:
+    """Commands other packages plug in (entry points in the group "paperviz.commands"): the web
+    layer's `serve`. The library itself knows none of them."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="paperviz.commands"):
+        try:
+            app.command(ep.name)(ep.load())
+        except (ImportError, AttributeError) as err:  # a broken install: say so, keep the rest working
+            console_err = Console(stderr=True)
+            console_err.print(f"warning: the command {ep.name!r} could not be loaded: {err}")
+
+
+_plugged_in()
 
 
 def main() -> None:

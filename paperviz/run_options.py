@@ -16,14 +16,15 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Mapping, Protocol, Se
 import annotated_types
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from paperviz.control.operations import SCENARIOS
+from paperviz.control.program import TRIGGER_MODES
 from paperviz.paper.spec import PRESETS
 
 if TYPE_CHECKING:
     from paperviz.trial import TrialConfig
 
-SCENARIOS = ("two-handed", "one-handed")
-# The trigger modes of paperviz.control.program.TriggerMode: a new mode is added here.
-TRIGGERS = ("vision", "open-loop", "oracle")
+# The operations and trigger modes come from where they are defined: a new mode is added there.
+TRIGGERS = TRIGGER_MODES
 ORIENTATIONS = ("short", "long")
 SEED_MAX = 2**31 - 1  # numpy seeds any int ≥ 0; this keeps a seed a 32-bit int for every client
 OCCLUSION_MAX_S = 10.0  # a trial lasts ~2.6 s of sim time

@@ -236,6 +236,7 @@ class Trial:
         self.frames_seen = 0
         self._events: list[TrialEvent] = []
         self._last_frame_shape: str | None = None
+        self._lost_in: set[str] = set()  # phases waiting for a trigger while vision lost a marker
         self._result: TrialResult | None = None
         self._started = False
 
@@ -320,6 +321,8 @@ class Trial:
                     occluders = self.occluders(state.time_s)
                 straight = self._straight_edges(state.time_s, vision)
             phase = runner.phase
+            if vision is not None and not vision.markers_found and phase is not None and phase.exit.kind == "straight":
+                self._lost_in.add(phase.name)
             switch = runner.update(state.time_s, straight)
             if switch is not None:
                 self._switched(switch, phase)
@@ -418,14 +421,15 @@ class Trial:
         changes = self._shapes.changes()
         end = self.state.time_s
         held_a = self._shapes.held_a_since(end - SUCCESS_HOLD_S)
-        timed_out = any(s.reason == "timeout" for s in self.runner.switches)
+        # A trigger that never came because the camera lost a marker while waiting for it.
+        lost = any(s.reason == "timeout" and s.phase in self._lost_in for s in self.runner.switches)
         if failure is None:
             if self.creases.creased:
                 failure = "crease"
             elif self.slip is not None and self.slip.slip is not None:
                 failure = "slip"
             elif not held_a:
-                failure = "marker-lost" if timed_out and self.config.trigger == "vision" else "wrong-final-shape"
+                failure = "marker-lost" if lost else "wrong-final-shape"
         return TrialResult(
             config=self.config,
             success=failure is None,

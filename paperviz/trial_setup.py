@@ -15,8 +15,8 @@ from typing import Literal
 
 import numpy as np
 
-from paperviz.control.operations import operation
-from paperviz.control.program import Program, TriggerMode
+from paperviz.control.operations import SCENARIOS, operation
+from paperviz.control.program import TRIGGER_MODES, Program, TriggerMode
 from paperviz.errors import InvalidParameter
 from paperviz.hand.grip import OneHandFingers, TwoHandPads
 from paperviz.hand.rig import Rig, rig_preset
@@ -31,8 +31,6 @@ from paperviz.vision.pipeline import Calibration, calibrate
 from paperviz.vision.render import RenderOptions
 
 Scenario = Literal["two-handed", "one-handed"]
-SCENARIOS = ("two-handed", "one-handed")
-TRIGGER_MODES = ("vision", "open-loop", "oracle")
 REFERENCE_SHEET_M = 0.18  # the camera presets frame the seed paper's 18 cm sheet
 HANGING_SETTLE_S = 0.5  # the one-handed calibration pose: the sheet settled this long in the grip
 # The hand's joints take a few ms to follow a switch, so the triggers fire that much ahead

@@ -65,6 +65,7 @@ def one_handed(spec: PaperSpec) -> Program:
 
 
 OPERATIONS = {"two-handed": two_handed, "one-handed": one_handed}
+SCENARIOS: tuple[str, ...] = tuple(OPERATIONS)
 
 
 def operation(name: str, spec: PaperSpec) -> Program:

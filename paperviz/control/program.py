@@ -16,7 +16,7 @@ set-points (a rig turns them into joint targets); how a phase ends is an `Exit`:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Mapping
+from typing import Literal, Mapping, get_args
 
 from paperviz.errors import InvalidParameter
 
@@ -96,6 +96,7 @@ class Switch:
 
 
 TriggerMode = Literal["vision", "open-loop", "oracle"]
+TRIGGER_MODES: tuple[str, ...] = get_args(TriggerMode)  # every place that lists the modes takes them from here
 
 
 @dataclass
@@ -111,7 +112,7 @@ class ProgramRunner:
     switches: list[Switch] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        if self.mode not in ("vision", "open-loop", "oracle"):
+        if self.mode not in TRIGGER_MODES:
             raise InvalidParameter("trigger", self.mode, "'vision', 'open-loop' or 'oracle'")
         self._index = 0
         self._start_s = 0.0

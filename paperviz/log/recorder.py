@@ -12,7 +12,6 @@ the outcome. The rates and the image size are in the metadata.
 from __future__ import annotations
 
 import base64
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from paperviz.hand.finger import Pose
 from paperviz.log.messages import vision_edges
 from paperviz.log.schema import LOG_LEVELS, seconds_to_ns, time_of
 from paperviz.log.writer import LogWriter
+from paperviz.rotation import quaternion
 from paperviz.vision.curvature import sample_spline
 from paperviz.vision.render import FrameRenderer
 
@@ -65,20 +65,11 @@ EVENT_LOG = {"switch": ("info", "program"), "trigger": ("info", "trigger"), "sha
              "crease": ("error", "crease"), "slip": ("warning", "slip")}
 
 
-def quaternion(rotation: np.ndarray) -> dict:
-    """{x, y, z, w} of a rotation matrix (3, 3)."""
-    r = np.asarray(rotation, dtype=np.float64)
-    w = math.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2.0
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2.0, r[2, 1] - r[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2.0, r[0, 2] - r[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2.0, r[1, 0] - r[0, 1])
-    return {"x": x, "y": y, "z": z, "w": w}
-
-
 def _transform(ns: int, parent: str, child: str, pose: Pose) -> dict:
     t = pose.translation
     return {"timestamp": time_of(ns), "parent_frame_id": parent, "child_frame_id": child,
-            "translation": {"x": float(t[0]), "y": float(t[1]), "z": float(t[2])}, "rotation": quaternion(pose.rotation)}
+            "translation": {"x": float(t[0]), "y": float(t[1]), "z": float(t[2])},
+            "rotation": dict(zip("xyzw", quaternion(pose.rotation)))}
 
 
 class TrialRecorder:

@@ -1,0 +1,265 @@
+"""The live demo under a classroom: N websocket clients on the scene while simulations run.
+
+    .venv/bin/python bench/serve.py                 # readable lines
+    .venv/bin/python bench/serve.py --json          # one JSON object, last line of stdout
+    .venv/bin/python bench/serve.py --clients 10 --seconds 20
+
+It starts `paperviz serve` (2 simulation slots), connects the clients to /live as a browser
+does (viser's websocket, through the server's one port), lets the first ones press Run
+(up to the cap, at 1× speed; a run that ends is started again), the others watch those
+simulations, and counts for every client the scene updates it received in each second a
+simulation played (windows that move the sheet), the bytes per second, and each
+simulation's real-time factor (the sim time it showed against the wall time). Targets: ≥ 30
+scene updates/s to every client, each simulation at its speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import re
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import msgspec
+import viser
+import websockets
+import zstandard
+from viser import _messages as vm
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET_UPDATES_PER_S = 30.0
+SHEET = "/sheet/band"
+STATUS_TIME = re.compile(r"t = ([\d.]+) s")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def encode(message: vm.Message) -> bytes:
+    return msgspec.msgpack.encode(message.as_serializable_dict())
+
+
+def decode(frame: bytes) -> list[dict]:
+    """The messages of one window the server sent (zstd msgpack after two sizes)."""
+    size = int.from_bytes(frame[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + size])
+    return msgspec.msgpack.decode(inner)["messages"]
+
+
+CAMERA = vm.ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.4, 0.2), fov=0.9, near=0.01, far=100.0,
+                                image_height=800, image_width=1200, look_at=(0.0, 0.0, 0.0),
+                                up_direction=(0.0, 0.0, 1.0))
+
+
+class Client:
+    def __init__(self, index: int, url: str) -> None:
+        self.index = index
+        self.url = url
+        self.buttons: dict[str, str] = {}  # label → uuid
+        self.dropdowns: dict[str, str] = {}
+        self.sliders: dict[str, str] = {}
+        self.watch_options: tuple[str, ...] = ()
+        self.status_uuid: str | None = None
+        self.updates: list[float] = []  # wall times of windows that moved the sheet
+        self.bytes = 0
+        self.sim_times: list[tuple[float, float]] = []  # (wall, sim time shown)
+        self.done_seen = False
+        self.ws = None
+
+    async def connect(self) -> None:
+        self.ws = await websockets.connect(self.url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
+                                           compression=None)
+        await self.ws.send(encode(CAMERA))  # a browser's first message: the viewer is there
+
+    async def press(self, label: str) -> None:
+        await self.ws.send(encode(vm.GuiUpdateMessage(self.buttons[label], {"value": True})))
+
+    async def slide(self, label: str, value: float) -> None:
+        await self.ws.send(encode(vm.GuiUpdateMessage(self.sliders[label], {"value": value})))
+
+    async def choose(self, label: str, value: str) -> None:
+        await self.ws.send(encode(vm.GuiUpdateMessage(self.dropdowns[label], {"value": value})))
+
+    async def restart_when_done(self) -> None:
+        """A runner starts again as soon as its run ended, so simulations keep running."""
+        if self.done_seen:
+            self.done_seen = False
+            await self.press("Run")
+
+    async def listen(self, until: float, restart: bool = False) -> None:
+        while time.monotonic() < until:
+            try:
+                frame = await asyncio.wait_for(self.ws.recv(), timeout=max(0.01, until - time.monotonic()))
+            except asyncio.TimeoutError:
+                break
+            now = time.monotonic()
+            self.bytes += len(frame)
+            messages = decode(frame) if isinstance(frame, bytes) else []
+            if any(m.get("type") == "SceneNodeUpdateMessage" and str(m.get("name", "")).startswith(SHEET)
+                   and "vertices" in (m.get("updates") or {}) for m in messages):
+                self.updates.append(now)  # a window that moved the sheet
+            for m in messages:
+                self._learn(m, now)
+            if restart:
+                await self.restart_when_done()
+
+    def _learn(self, m: dict, now: float) -> None:
+        kind = m.get("type")
+        props = m.get("props") or {}
+        if kind == "GuiButtonMessage":
+            self.buttons[props.get("label")] = m["uuid"]
+        elif kind == "GuiSliderMessage":
+            self.sliders[props.get("label")] = m["uuid"]
+        elif kind == "GuiDropdownMessage":
+            self.dropdowns[props.get("label")] = m["uuid"]
+            if props.get("label") == "Running":
+                self.watch_options = tuple(props.get("options") or ())
+        elif kind == "GuiMarkdownMessage" and self.status_uuid is None:
+            text = props.get("_markdown", "")  # viser's wire name of a markdown's content
+            if "green button" in text and "paperviz · live" not in text:
+                self.status_uuid = m["uuid"]
+        elif kind == "GuiUpdateMessage":
+            updates = m.get("updates") or {}
+            if m["uuid"] == self.status_uuid and "_markdown" in updates:
+                text = updates["_markdown"]
+                hit = STATUS_TIME.search(text)
+                if hit:
+                    self.sim_times.append((now, float(hit.group(1))))
+                if text.startswith(("**Success**", "**Failure")):
+                    self.done_seen = True
+            if m["uuid"] == self.dropdowns.get("Running") and "options" in updates:
+                self.watch_options = tuple(updates["options"])
+
+    def segments(self) -> list[tuple[float, float]]:
+        """(first, last) wall times of each run this client watched play (sim time rising)."""
+        out: list[list[float]] = []
+        prev = None
+        for wall, sim in self.sim_times:
+            if prev is not None and sim > prev and out:
+                out[-1][1] = wall
+            else:
+                out.append([wall, wall])
+            prev = sim
+        return [(a, b) for a, b in out if b > a]
+
+    def rates(self, start: float, end: float) -> list[int]:
+        """Scene updates in each whole second of [start, end) during which a simulation this
+        client shows was playing (the gap while a finished run restarts does not count)."""
+        counts = []
+        for k in range(int(end - start)):
+            a, b = start + k, start + k + 1
+            if any(s0 <= a and b <= s1 for s0, s1 in self.segments()):
+                counts.append(sum(1 for t in self.updates if a <= t < b))
+        return counts
+
+    def rtf(self) -> float | None:
+        """Sim time shown per wall second, over the runs this client played (each from its
+        first shown frame to its last)."""
+        sim = wall = 0.0
+        for s0, s1 in self.segments():
+            inside = [(w, t) for w, t in self.sim_times if s0 <= w <= s1]
+            sim += inside[-1][1] - inside[0][1]
+            wall += inside[-1][0] - inside[0][0]
+        return sim / wall if wall > 0.5 else None
+
+
+def get_json(url: str) -> dict:
+    with urllib.request.urlopen(url, timeout=5) as r:
+        return json.load(r)
+
+
+async def measure(base: str, ws_url: str, n_clients: int, seconds: float, cap: int) -> dict:
+    clients = [Client(i, ws_url) for i in range(n_clients)]
+    for c in clients:
+        await c.connect()
+    await asyncio.gather(*(c.listen(time.monotonic() + 3.0) for c in clients))  # the GUI arrives
+    runners, watchers = clients[:cap], clients[cap:]
+    for c in runners:
+        await c.slide("Speed ×", 1.0)
+        await c.press("Run")
+    await asyncio.gather(*(c.listen(time.monotonic() + 3.0) for c in clients))
+    for i, c in enumerate(watchers):
+        if c.watch_options and c.watch_options[0] != "(none)":
+            await c.choose("Running", c.watch_options[i % len(c.watch_options)])
+            await c.press("Watch")
+    start = time.monotonic() + 1.0
+    end = start + seconds
+    stats_during = []
+
+    async def sample_stats() -> None:
+        while time.monotonic() < end:
+            stats_during.append(await asyncio.to_thread(get_json, base + "/api/live"))
+            await asyncio.sleep(1.0)
+
+    await asyncio.gather(sample_stats(), *(c.listen(end, restart=c in runners) for c in clients))
+    per_client = [c.rates(start, end) for c in clients]
+    per_s = [statistics.median(r) if r else 0.0 for r in per_client]
+    minimums = [min(r) if r else 0 for r in per_client]
+    rtfs = [x for x in (c.rtf() for c in runners) if x is not None]
+    for c in clients:
+        await c.ws.close()
+    return {
+        "clients": n_clients,
+        "simulations": cap,
+        "updates_per_s_min": min(minimums) if minimums else 0,
+        "updates_per_s_median": statistics.median(per_s) if per_s else 0.0,
+        "sim_rtf": round(min(rtfs), 3) if rtfs else None,
+        "sim_rtf_each": [round(x, 3) for x in rtfs],
+        "bytes_per_s_per_client": round(statistics.median(c.bytes for c in clients) / (end - start + 7.0)),
+        "watching": sum(1 for t in (stats_during[-1]["tabs"] if stats_during else []) if t["watching"] is not None),
+        "target_updates_per_s": TARGET_UPDATES_PER_S,
+        "seconds": seconds,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    parser.add_argument("--clients", type=int, default=10)
+    parser.add_argument("--seconds", type=float, default=20.0, help="measured window (runs restart as they end)")
+    args = parser.parse_args()
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    cap = 2
+    with tempfile.TemporaryDirectory() as data:
+        server = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port", str(port), "--data-dir",
+                                   data, "--max-simulations", str(cap)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 300
+            while True:
+                try:
+                    if get_json(base + "/api/health")["status"] == "ok":
+                        break
+                except OSError:
+                    pass
+                if time.monotonic() > deadline or server.poll() is not None:
+                    raise SystemExit("the server did not start")
+                time.sleep(0.3)
+            out = asyncio.run(measure(base, f"ws://127.0.0.1:{port}/live", args.clients, args.seconds, cap))
+        finally:
+            server.terminate()
+            server.wait(15)
+    if args.json:
+        print(json.dumps(out))
+        return
+    print(f"  {out['clients']} clients, {out['simulations']} simulations at 1×, {out['watching']} tabs watching")
+    print(f"  scene updates/s per client: min {out['updates_per_s_min']}, median {out['updates_per_s_median']} "
+          f"(target ≥ {TARGET_UPDATES_PER_S:.0f})")
+    print(f"  simulation real-time factor at 1×: {out['sim_rtf']} (each: {out['sim_rtf_each']})")
+    print(f"  bytes/s per client: {out['bytes_per_s_per_client']:,}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,122 @@
+"""Browser tests: one real server (`paperviz serve`) and one Debian chromium per module,
+driven by Playwright. A failing test leaves a screenshot of every page it had open in
+test-artifacts/ (CI keeps that folder)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ARTIFACTS = ROOT / "test-artifacts"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader"]
+VIEWPORT = {"width": 1200, "height": 800}  # software WebGL: every pixel costs CPU the simulations need
+
+
+def chromium_path() -> str:
+    path = os.environ.get("PAPERVIZ_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-headless-shell")
+    if not path:
+        pytest.fail("the browser tests need Debian's chromium: apt-get install chromium (or set PAPERVIZ_CHROMIUM)")
+    return path
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def get_json(url: str) -> dict:
+    with urllib.request.urlopen(url, timeout=5) as r:
+        return json.load(r)
+
+
+class Server:
+    def __init__(self, data_dir: Path, max_simulations: int = 2) -> None:
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.log = open(data_dir / "server.log", "w")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "paperviz.cli", "serve", "--port", str(self.port), "--data-dir", str(data_dir),
+             "--max-simulations", str(max_simulations)], stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
+        end = time.monotonic() + 300
+        while time.monotonic() < end:
+            try:
+                if get_json(self.url + "/api/health")["status"] == "ok":
+                    return
+            except OSError:
+                pass
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"the server exited: {(data_dir / 'server.log').read_text()}")
+            time.sleep(0.3)
+        raise RuntimeError("the server did not become ready in 300 s")
+
+    def live(self) -> dict:
+        return get_json(self.url + "/api/live")
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(15)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        self.log.close()
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    s = Server(tmp_path_factory.mktemp("served"))
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def pages(browser, request):
+    """open() a new page (a tab of its own); each page's errors are kept in page.errors."""
+    opened = []
+
+    def open_page(url: str):
+        page = browser.new_page(viewport=VIEWPORT)
+        page.errors = []
+        page.on("pageerror", lambda e: page.errors.append(str(e)))
+        page.goto(url, wait_until="load")
+        opened.append(page)
+        return page
+
+    yield open_page
+    failed = getattr(request.node, "rep_call", None) is not None and request.node.rep_call.failed
+    for i, page in enumerate(opened):
+        if failed and not page.is_closed():
+            ARTIFACTS.mkdir(exist_ok=True)
+            page.screenshot(path=str(ARTIFACTS / f"{request.node.name}-{i}.png"))
+        if not page.is_closed():
+            page.close()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.when == "call":
+        item.rep_call = rep

@@ -1,0 +1,78 @@
+"""`paperviz serve`: the web server, plugged into the paperviz command line (an entry point
+in the group "paperviz.commands", so the library's CLI knows nothing of the web layer).
+
+The port is bound here, before the app starts, so a port that is taken is one clear error
+naming it, and uvicorn serves on that very socket.
+"""
+
+from __future__ import annotations
+
+import socket
+from typing import Optional
+
+import typer
+
+USAGE_EXIT = 2
+FAILED_EXIT = 1
+
+
+def _error(code: int, message: str) -> None:
+    typer.echo("error: " + message, err=True)
+    raise typer.Exit(code)
+
+
+def bind(host: str, port: int) -> socket.socket:
+    """A listening TCP socket on host:port; OSError says why not."""
+    info = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
+    sock = socket.socket(info[0], socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind(info[4])
+        sock.listen(128)
+    except OSError:
+        sock.close()
+        raise
+    sock.set_inheritable(True)
+    return sock
+
+
+def serve(
+    host: Optional[str] = typer.Option(None, help="Interface to listen on (default 127.0.0.1; 0.0.0.0: every "
+                                       "interface). Also PAPERVIZ_HOST."),
+    port: Optional[int] = typer.Option(None, help="The one port the server uses (default 8000). Also PAPERVIZ_PORT."),
+    data_dir: Optional[str] = typer.Option(None, "--data-dir", help="Folder for runs and uploads (default sessions/). "
+                                           "Also PAPERVIZ_DATA_DIR."),
+    max_simulations: Optional[int] = typer.Option(None, "--max-simulations", help="Simulations at once, live and API "
+                                                  "(default: the number of cores). Also PAPERVIZ_MAX_SIMULATIONS."),
+) -> None:
+    """Start the web server: the landing page, the live demo (/live) and the API (/docs), on one port."""
+    import logging
+
+    import uvicorn
+    from pydantic import ValidationError
+
+    from webapp.config import Settings
+    from webapp.main import create_app
+
+    given = {k: v for k, v in {"host": host, "port": port, "data_dir": data_dir,
+                                "max_simulations": max_simulations}.items() if v is not None}
+    try:
+        settings = Settings(**given)
+    except ValidationError as exc:
+        for e in exc.errors():
+            name = "--" + str(e["loc"][0]).replace("_", "-") if e["loc"] else "settings"
+            typer.echo(f"error: {name}: {e['msg']}", err=True)
+        raise typer.Exit(USAGE_EXIT) from None
+    try:
+        sock = bind(settings.host, settings.port)
+    except OSError as err:
+        reason = "is already in use" if getattr(err, "errno", None) == 98 else f"cannot be opened ({err.strerror or err})"
+        _error(FAILED_EXIT, f"port {settings.port} on {settings.host} {reason}: stop what uses it or choose another "
+                            "with --port")
+    shown = "127.0.0.1" if settings.host in ("0.0.0.0", "::") else settings.host
+    url = f"http://{shown}:{settings.port}/"
+    typer.echo(f"paperviz {url}  (live demo: {url}live · API docs: {url}docs) — Ctrl-C stops it")
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("websockets").setLevel(logging.WARNING)
+    config = uvicorn.Config(create_app(settings), log_level="warning", ws_max_size=16 * 1024 * 1024)
+    uvicorn.Server(config).run(sockets=[sock])

@@ -1,0 +1,37 @@
+"""The live page's words: what it shows and what the outcomes mean."""
+
+INTRO = """### paperviz · live
+A simulated robot hand bends a paper sheet from **D** to **A** without creasing it. A 500 fps
+camera watches four printed dots; when it sees the edge go straight, the hand switches action.
+Pick a set-up below and start it with the green button; slow it down to watch the switch."""
+
+LEGEND = """**Shapes** are named after the more curved edge and the way it bulges (α runs along x, β along y):
+
+- **D**: β bulges up, the sheet sagging from the grip: every trial starts here.
+- **E**: β bulges down.
+- **C**: flat, neither edge curved: every good transition passes through it.
+- **B**: α bulges down.
+- **A**: α bulges up: the goal, the sheet held taut along β.
+
+**The trigger** waits for the camera to see the tracked edge go straight: each dot is searched
+for only in a small window around where it was, a cubic spline is fitted through the four, and
+when its bend falls inside the straight band (or crosses zero) the hand switches, a few ms early
+to make up for its motors' lag. *Open loop* switches at fixed times instead; *oracle* feeds the
+same trigger the simulator's true curvature.
+
+**Outcomes**
+- *success*: the sheet ends in A and stays there, no crease, no slip.
+- *crease*: a fold gathered on one grid line (a stage was skipped, or the switch came late):
+  creased paper never bends evenly again.
+- *slip*: a pad let go, pulled harder than friction holds (the sheet was overstretched).
+- *wrong-final-shape*: the sheet did not end in A: gravity won (a slow swing), or the switch
+  came at the wrong moment.
+- *marker-lost*: the camera lost sight of a dot while the hand waited for it, so the switch came
+  too late.
+
+**Colours**: the sheet red where it bulges toward its top side, blue where it caves in, white
+where flat; dots green when found, red when lost; the blue line is the fitted spline; an amber
+frame round the camera image marks the frame the trigger fired on."""
+
+AT_CAP = ("All {cap} simulations are running (one per core, so each keeps its speed). "
+          "Watch one of them below, or try again when one ends.")

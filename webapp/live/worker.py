@@ -1,0 +1,175 @@
+"""Simulation worker processes: one live trial each, played at its speed, frames sent back.
+
+numba's kernels hold the GIL, so every simulation runs in a process of its own (spawned,
+never forked from the threaded server). The process imports paperviz and compiles or loads
+the kernels first (a short warm-up trial), says "ready", then takes commands on its pipe:
+
+    ("start", {"config": {...TrialConfig fields}, "what_if": name or None, "speed": x})
+        → ("started", SceneSetup)
+    ("pause", None) · ("resume", None) · ("step", None) · ("speed", x)
+    ("stop", None)  → ("stopped", None)          ("quit", None) → the process ends
+    ("run", {"config": {...}, "record": path})  → ("run-result", dict): a headless trial run
+        to the end at full speed, its log recorded (the API's POST /api/runs)
+
+and sends ("frame", DisplayFrame) at the page's redraw rate, ("result", dict) when the
+trial ends, ("error", message) when a command cannot be carried out. `SimWorker` is the
+server's side: it starts the process, sends commands and hands what comes back to a
+callback from a reader thread; a process that dies says so with ("exited", exit code).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import threading
+import time
+from typing import Any, Callable
+
+log = logging.getLogger("paperviz.live")
+
+IDLE_POLL_S = 0.5
+
+
+def _warm_up() -> None:
+    """Load (or compile, the first time) every numba kernel a live trial uses."""
+    from paperviz.trial import Trial, TrialConfig
+
+    frames = Trial(TrialConfig("one-handed", "vision", "paper-sim")).frames()
+    for _ in range(3):
+        next(frames)
+    frames.close()
+
+
+def _trial(arg: dict):
+    """The Trial a command asks for: {"config": TrialConfig fields, "what_if": a preset or None}."""
+    from paperviz.control.what_if import what_if
+    from paperviz.trial import Trial, TrialConfig
+
+    fields = dict(arg["config"])
+    if fields.get("occlusion") is not None:
+        fields["occlusion"] = tuple(fields["occlusion"])
+    config = TrialConfig(**fields)
+    program = what_if(arg["what_if"]).program(config.spec()) if arg.get("what_if") else None
+    return Trial(config, program)
+
+
+def _headless(arg: dict) -> dict:
+    return _trial(arg).run(record=arg.get("record")).to_dict()
+
+
+def worker_main(conn) -> None:  # runs in the worker process
+    from paperviz.errors import PaperVizError
+    from paperviz.view.display import SceneSetup
+    from paperviz.view.live import LiveRun
+
+    _warm_up()
+    conn.send(("ready", None))
+    run: LiveRun | None = None
+    while True:
+        playing = run is not None and not run.done and not run.clock.paused
+        if conn.poll(0.004 if playing else IDLE_POLL_S):
+            try:
+                cmd, arg = conn.recv()
+            except (EOFError, OSError):
+                return  # the server went away
+            try:
+                if cmd == "quit":
+                    return
+                if cmd == "run":
+                    conn.send(("run-result", _headless(arg)))
+                elif cmd == "start":
+                    if run is not None:
+                        run.close()
+                    run = LiveRun(_trial(arg), speed=float(arg.get("speed", 1.0)))
+                    conn.send(("started", SceneSetup.of(run.trial.setup)))
+                elif cmd == "stop":
+                    if run is not None:
+                        run.close()
+                    run = None
+                    conn.send(("stopped", None))
+                elif run is not None and cmd == "pause":
+                    run.pause()
+                elif run is not None and cmd == "resume":
+                    run.resume()
+                elif run is not None and cmd == "step":
+                    run.step_frame()
+                elif run is not None and cmd == "speed":
+                    run.set_speed(float(arg))
+            except (PaperVizError, TypeError, ValueError) as err:
+                conn.send(("error", str(err)))
+        if run is not None and not run.done:
+            frame = run.advance()
+            if frame is not None:
+                conn.send(("frame", frame))
+            if run.done:
+                conn.send(("result", run.result.to_dict()))
+                run = None
+
+
+class SimWorker:
+    """The server's handle on one worker process.
+
+    on_message(worker, kind, payload) is called from the worker's reader thread for every
+    message (and ("exited", exit code) once the process is gone).
+    """
+
+    def __init__(self, on_message: Callable[["SimWorker", str, Any], None]) -> None:
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=worker_main, args=(child,), daemon=True, name="paperviz-sim")
+        self.process.start()
+        child.close()
+        self.ready = threading.Event()
+        self.on_message = on_message
+        self.started_at = time.monotonic()
+        self._send_lock = threading.Lock()
+        self._reader = threading.Thread(target=self._read, daemon=True, name="paperviz-sim-reader")
+        self._reader.start()
+
+    @property
+    def pid(self) -> int | None:
+        return self.process.pid
+
+    @property
+    def alive(self) -> bool:
+        return self.process.is_alive()
+
+    def send(self, cmd: str, arg: Any = None) -> bool:
+        """Send a command; False if the process is gone."""
+        with self._send_lock:
+            try:
+                self._conn.send((cmd, arg))
+                return True
+            except (BrokenPipeError, EOFError, OSError):
+                return False
+
+    def _read(self) -> None:
+        while True:
+            try:
+                kind, payload = self._conn.recv()
+            except (EOFError, OSError):
+                break
+            if kind == "ready":
+                self.ready.set()
+            try:
+                self.on_message(self, kind, payload)
+            except Exception:  # a bad callback must not kill the reader
+                log.exception("live: handling a %r message failed", kind)
+        self.process.join(timeout=5.0)
+        try:
+            self.on_message(self, "exited", self.process.exitcode)
+        except Exception:
+            log.exception("live: handling a worker's exit failed")
+
+    def close(self, timeout_s: float = 2.0) -> None:
+        """Ask the process to end; kill it if it does not within timeout_s."""
+        if self.process.is_alive():
+            self.send("quit")
+            self.process.join(timeout_s)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout_s)
+        try:
+            self._conn.close()
+        except OSError:
+            pass

@@ -1,0 +1,66 @@
+"""The web app, assembled: settings, the simulation pool, the Viser scene server on
+loopback, the live hub, the routes. Nothing here computes anything.
+
+`create_app(settings)` builds the FastAPI app; its lifespan starts the simulation pool (the
+first worker compiles the kernels: /api/health says "warming" until then) and the Viser
+server (bound to 127.0.0.1 on a port the OS picks; browsers reach it only through /live),
+and stops both on shutdown.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+
+import viser
+from fastapi import FastAPI, Request
+from fastapi.exception_handlers import request_validation_exception_handler
+from fastapi.exceptions import RequestValidationError
+
+from paperviz import __version__
+from webapp.config import Settings
+from webapp.live.hub import LiveHub
+from webapp.routes import health, live, pages, runs
+from webapp.runs import RunStore
+from webapp.simulations import Simulations
+
+log = logging.getLogger("paperviz.server")
+
+DESCRIPTION = """A simulated robot hand bends paper without creasing it, switching its actions when a
+high-speed camera sees an edge go straight. Run trials headless here; watch them live at /live."""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI):
+        sims = Simulations(settings.max_simulations)
+        sims.start()
+        with contextlib.redirect_stdout(io.StringIO()):  # its banner names a port users must not use
+            scene = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        app.state.simulations = sims
+        app.state.viser = scene
+        app.state.hub = LiveHub(scene, sims)
+        log.info("live scene server on loopback port %d; %d simulation slots", scene.get_port(), sims.cap)
+        try:
+            yield
+        finally:
+            app.state.hub.close()
+            scene.stop()
+            sims.close()
+
+    app = FastAPI(title="paperviz", version=__version__, description=DESCRIPTION, lifespan=lifespan)
+    app.state.settings = settings
+    app.state.runs = RunStore(settings.runs_dir)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(request: Request, exc: RequestValidationError):
+        if request.url.path == "/api/runs" and request.method == "POST":
+            return runs.invalid_run(request, exc)
+        return await request_validation_exception_handler(request, exc)
+
+    for module in (pages, health, runs, live):
+        app.include_router(module.router)
+    return app

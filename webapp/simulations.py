@@ -1,0 +1,137 @@
+"""The server's simulation processes: at most `cap` simulations at once, live tabs and API
+runs together (each takes a core), and a warmed-up spare so a Run starts at once.
+
+The first worker compiles (or loads from NUMBA_CACHE_DIR / the package cache) every numba
+kernel before it says it is ready; until then the server reports "warming". Workers are
+reused: one given back clean waits idle for the next simulation (at most cap + 1 processes
+live at once, so a classroom restarting runs costs no new processes); one that died or
+misbehaved is closed and a fresh one replaces it.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any, Callable
+
+from webapp.live.worker import SimWorker
+
+log = logging.getLogger("paperviz.simulations")
+
+READY_TIMEOUT_S = 300.0  # a first start compiles the kernels (about a minute on 2 cores)
+
+
+class AtCapacity(Exception):
+    """Every simulation slot is taken."""
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        super().__init__(f"all {cap} simulations are running (the cap is {cap}, one per core)")
+
+
+class Simulations:
+    """Hands out worker processes for simulations, never more than cap at once."""
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self._lock = threading.Lock()
+        self._busy: dict[int, tuple[SimWorker, str]] = {}  # pid → (worker, who)
+        self._idle: list[SimWorker] = []  # ready (or warming up) for the next simulation
+        self._closed = False
+        self.warm = threading.Event()  # the kernels are compiled: a worker said ready
+
+    # -- lifecycle
+
+    def start(self) -> None:
+        """Start the first worker (it warms the kernels up)."""
+        with self._lock:
+            self._spawn_spare()
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+            workers = [w for w, _ in self._busy.values()] + self._idle
+            self._busy.clear()
+            self._idle = []
+        for w in workers:
+            w.close(timeout_s=1.0)
+
+    def _spawn_spare(self) -> None:
+        """One idle worker at hand, within cap + 1 processes (call with the lock held)."""
+        if self._closed or self._idle or len(self._busy) >= self.cap + 1:
+            return
+        self._idle.append(SimWorker(self._idle_message))
+
+    def _idle_message(self, worker: SimWorker, kind: str, payload: Any) -> None:
+        if kind == "ready":
+            self.warm.set()
+        elif kind == "exited":
+            with self._lock:
+                if worker in self._idle:
+                    log.warning("an idle simulation worker exited (code %s); starting another", payload)
+                    self._idle.remove(worker)
+                    self._spawn_spare()
+
+    # -- handing out
+
+    @property
+    def running(self) -> int:
+        with self._lock:
+            return len(self._busy)
+
+    def holders(self) -> list[str]:
+        with self._lock:
+            return [who for _, who in self._busy.values()]
+
+    def acquire(self, who: str, on_message: Callable[[SimWorker, str, Any], None],
+                timeout_s: float = READY_TIMEOUT_S) -> SimWorker:
+        """A ready worker for `who`, its messages going to on_message; AtCapacity if every
+        slot is taken. Waits for the worker to be ready (the first one compiles the kernels)."""
+        with self._lock:
+            if self._closed:
+                raise AtCapacity(0)
+            if len(self._busy) >= self.cap:
+                raise AtCapacity(self.cap)
+            ready = [w for w in self._idle if w.ready.is_set()]
+            worker = (ready or self._idle or [None])[0]
+            if worker is None:
+                worker = SimWorker(lambda *a: None)
+            else:
+                self._idle.remove(worker)
+            self._busy[worker.pid] = (worker, who)
+        if not worker.ready.wait(timeout_s) or not worker.alive:
+            self._discard(worker)
+            raise RuntimeError(f"a simulation worker did not start within {timeout_s:.0f} s")
+        worker.on_message = on_message
+        with self._lock:
+            self._spawn_spare()
+        return worker
+
+    def release(self, worker: SimWorker, clean: bool = True) -> None:
+        """Give a worker back: kept idle for the next simulation when clean (within cap + 1
+        processes), else closed."""
+        with self._lock:
+            self._busy.pop(worker.pid, None)
+            keep = (clean and worker.alive and not self._closed
+                    and len(self._busy) + len(self._idle) < self.cap + 1)
+            if keep:
+                worker.on_message = self._idle_message
+                self._idle.append(worker)
+        if not keep:
+            threading.Thread(target=worker.close, daemon=True).start()
+        with self._lock:
+            self._spawn_spare()
+
+    def _discard(self, worker: SimWorker) -> None:
+        with self._lock:
+            self._busy.pop(worker.pid, None)
+        worker.close(timeout_s=1.0)
+
+    def wait_warm(self, timeout_s: float) -> bool:
+        return self.warm.wait(timeout_s)
+
+    def stats(self) -> dict:
+        with self._lock:
+            return {"running": len(self._busy), "cap": self.cap, "idle": len(self._idle),
+                    "warm": self.warm.is_set(), "checked_at": time.time()}
