@@ -36,6 +36,7 @@ from viser import _messages as vm
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_UPDATES_PER_S = 30.0
+TARGET_IMAGES_PER_S = 15.0
 SHEET = "/sheet/band"
 STATUS_TIME = re.compile(r"t = ([\d.]+) s")
 
@@ -69,6 +70,8 @@ class Client:
         self.buttons: dict[str, str] = {}  # label → uuid
         self.dropdowns: dict[str, str] = {}
         self.sliders: dict[str, str] = {}
+        self.image_uuid: str | None = None
+        self.images: list[float] = []  # wall times of camera images received
         self.watch_options: tuple[str, ...] = ()
         self.status_uuid: str | None = None
         self.updates: list[float] = []  # wall times of windows that moved the sheet
@@ -121,6 +124,8 @@ class Client:
             self.buttons[props.get("label")] = m["uuid"]
         elif kind == "GuiSliderMessage":
             self.sliders[props.get("label")] = m["uuid"]
+        elif kind == "GuiImageMessage":
+            self.image_uuid = m["uuid"]
         elif kind == "GuiDropdownMessage":
             self.dropdowns[props.get("label")] = m["uuid"]
             if props.get("label") == "Running":
@@ -131,6 +136,8 @@ class Client:
                 self.status_uuid = m["uuid"]
         elif kind == "GuiUpdateMessage":
             updates = m.get("updates") or {}
+            if m["uuid"] == self.image_uuid and "_data" in updates:
+                self.images.append(now)
             if m["uuid"] == self.status_uuid and "_markdown" in updates:
                 text = updates["_markdown"]
                 hit = STATUS_TIME.search(text)
@@ -153,14 +160,16 @@ class Client:
             prev = sim
         return [(a, b) for a, b in out if b > a]
 
-    def rates(self, start: float, end: float) -> list[int]:
-        """Scene updates in each whole second of [start, end) during which a simulation this
-        client shows was playing (the gap while a finished run restarts does not count)."""
+    def rates(self, start: float, end: float, times: list[float] | None = None) -> list[int]:
+        """Scene updates (or other events at `times`) in each whole second of [start, end)
+        during which a simulation this client shows was playing (the gap while a finished run
+        restarts does not count)."""
+        times = self.updates if times is None else times
         counts = []
         for k in range(int(end - start)):
             a, b = start + k, start + k + 1
             if any(s0 <= a and b <= s1 for s0, s1 in self.segments()):
-                counts.append(sum(1 for t in self.updates if a <= t < b))
+                counts.append(sum(1 for t in times if a <= t < b))
         return counts
 
     def rtf(self) -> float | None:
@@ -204,6 +213,7 @@ async def measure(base: str, ws_url: str, n_clients: int, seconds: float, cap: i
 
     await asyncio.gather(sample_stats(), *(c.listen(end, restart=c in runners) for c in clients))
     per_client = [c.rates(start, end) for c in clients]
+    images = [c.rates(start, end, c.images) for c in clients]
     per_s = [statistics.median(r) if r else 0.0 for r in per_client]
     minimums = [min(r) if r else 0 for r in per_client]
     rtfs = [x for x in (c.rtf() for c in runners) if x is not None]
@@ -214,11 +224,14 @@ async def measure(base: str, ws_url: str, n_clients: int, seconds: float, cap: i
         "simulations": cap,
         "updates_per_s_min": min(minimums) if minimums else 0,
         "updates_per_s_median": statistics.median(per_s) if per_s else 0.0,
+        "images_per_s_min": min((min(r) for r in images if r), default=0),
+        "images_per_s_median": statistics.median([statistics.median(r) for r in images if r] or [0]),
         "sim_rtf": round(min(rtfs), 3) if rtfs else None,
         "sim_rtf_each": [round(x, 3) for x in rtfs],
         "bytes_per_s_per_client": round(statistics.median(c.bytes for c in clients) / (end - start + 7.0)),
         "watching": sum(1 for t in (stats_during[-1]["tabs"] if stats_during else []) if t["watching"] is not None),
         "target_updates_per_s": TARGET_UPDATES_PER_S,
+        "target_images_per_s": TARGET_IMAGES_PER_S,
         "seconds": seconds,
     }
 
@@ -257,6 +270,8 @@ def main() -> None:
     print(f"  {out['clients']} clients, {out['simulations']} simulations at 1×, {out['watching']} tabs watching")
     print(f"  scene updates/s per client: min {out['updates_per_s_min']}, median {out['updates_per_s_median']} "
           f"(target ≥ {TARGET_UPDATES_PER_S:.0f})")
+    print(f"  camera images/s per client: min {out['images_per_s_min']}, median {out['images_per_s_median']} "
+          f"(target ≥ {TARGET_IMAGES_PER_S:.0f})")
     print(f"  simulation real-time factor at 1×: {out['sim_rtf']} (each: {out['sim_rtf_each']})")
     print(f"  bytes/s per client: {out['bytes_per_s_per_client']:,}")
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, replace
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterator, Mapping
 
@@ -30,6 +31,7 @@ from paperviz.hand.drive import OneHandDrive, TwoHandDrive
 from paperviz.hand.finger import Pose
 from paperviz.hand.grasp import SPONGE_PAD
 from paperviz.hand.grip import SlipWatch, TwoHandPads
+from paperviz.hand.rig import Rig
 from paperviz.paper.control import GripControl, Keyframes, StepGrip
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor
 from paperviz.paper.runner import ShapeRuns
@@ -114,14 +116,38 @@ class JointSample:
 
 
 @dataclass(frozen=True, eq=False)
+class HandSnapshot:
+    """The hand at one instant, from which its pads and links are worked out when asked for
+    (a trial run headless never asks): rig: the frozen rig; rig_q: (J,) the rig's joint
+    angles; shifts: (F, 3) m, how far each finger is carried besides (its wrist carriage,
+    the grip offset)."""
+
+    rig: Rig
+    rig_q: np.ndarray
+    shifts: np.ndarray
+
+    @cached_property
+    def pads(self) -> dict[str, Pose]:
+        """Every finger's pad frame in the world."""
+        return {f.name: Pose(p.rotation, p.translation + d)
+                for f, p, d in zip(self.rig.fingers, self.rig.pad_poses(self.rig_q), self.shifts)}
+
+    @cached_property
+    def fingers(self) -> np.ndarray:
+        """(F, 3, 3) each finger's joint 0, joint 1 and tip (m) in the world."""
+        return self.rig.finger_points(self.rig_q) + self.shifts[:, None, :]
+
+
+@dataclass(frozen=True, eq=False)
 class TrialFrame:
     """What a trial shows at one camera frame, as a snapshot nothing later changes.
 
     time_s, step: sim time (s) and physics step; phase: the program's phase ("done" after it);
     particle_q: (N, 3) float64 sheet positions (m); command: the program's commanded pose
     (set-point name → value); reached: the pose the joints reached (two hands: (left, right)
-    pairs); pads: every finger's pad frame in the world; fingers: (F, 3, 3) each finger's
-    joint 0, joint 1 and tip (m), in setup.finger_names order; joints: the joint states;
+    pairs); hand: the hand's joints as drawn, with pads (every finger's pad frame in the
+    world) and fingers ((F, 3, 3) each finger's joint 0, joint 1 and tip (m), in
+    setup.finger_names order); joints: the joint states;
     vision: what the camera saw (None when vision did not run); frame: the (H, W) uint8
     pixels, when rendered; occluders: what hid the markers from the camera; shape: the
     ground-truth shape (A–E) and curvatures its edge curvatures; events: what happened since
@@ -135,8 +161,7 @@ class TrialFrame:
     particle_q: np.ndarray
     command: Mapping[str, float]
     reached: Mapping[str, object]
-    pads: Mapping[str, Pose]
-    fingers: np.ndarray
+    hand: HandSnapshot
     joints: JointSample
     vision: VisionResult | None
     shape: str
@@ -145,6 +170,14 @@ class TrialFrame:
     occluders: tuple[Occluder, ...] = ()
     events: tuple[TrialEvent, ...] = ()
     camera: bool = True
+
+    @property
+    def pads(self) -> dict[str, Pose]:
+        return self.hand.pads
+
+    @property
+    def fingers(self) -> np.ndarray:
+        return self.hand.fingers
 
 
 @dataclass
@@ -227,6 +260,11 @@ class Trial:
         self.rig = setup.rig
         self.drive = TwoHandDrive(self.rig, self.grip.column_m) if two else OneHandDrive(self.rig)
         self.setup: TrialSetup = replace(setup, joint_names=tuple(self.drive.joint_names))
+        # finger index → the joints (x, z) of the wrist carriage that carries it (two hands).
+        names = self.setup.joint_names
+        self._carried = {i: (names.index(f"{side}-wrist/x"), names.index(f"{side}-wrist/z"))
+                         for i, f in enumerate(self.setup.finger_names)
+                         for side in ("left", "right") if f.startswith(side) and f"{side}-wrist/x" in names}
         self._offset = np.array([config.grip_offset_m, 0.0, 0.0])
         self._held_q = self._targets(self.drive.pose())  # where the held particles are now
         self._held_ids = GripControl(self.grip.ids, Keyframes(np.zeros(1), self._held_q[None])).particle_ids
@@ -366,10 +404,11 @@ class Trial:
             self._events.append(TrialEvent(state.time_s, "shape", {"shape": shape, "previous": self._last_frame_shape}))
             self._last_frame_shape = shape
         drive = self.drive
-        pads = {name: Pose(p.rotation, p.translation + self._offset) for name, p in drive.pad_poses().items()}
-        # The rig's links at the joints' angles, carried with each pad (wrists, grip offset).
-        fingers = self.rig.finger_points(drive.q[: self.rig.joint_count])
-        fingers += np.array([pads[n].translation for n in self.setup.finger_names])[:, None, :] - fingers[:, 2:3, :]
+        q = drive.q
+        shifts = np.tile(self._offset, (len(self.rig.fingers), 1))
+        for i, (jx, jz) in self._carried.items():  # a wrist carriage carries its fingers
+            shifts[i, 0] += q[jx]
+            shifts[i, 2] += q[jz]
         events, self._events = tuple(self._events), []
         return TrialFrame(
             time_s=state.time_s,
@@ -378,9 +417,8 @@ class Trial:
             particle_q=state.particle_q.copy(),
             command=dict(command),
             reached=_pose_values(reached),
-            pads=pads,
-            fingers=fingers,
-            joints=JointSample(self.setup.joint_names, drive.q, drive.qd, drive.effort),
+            hand=HandSnapshot(self.rig, q[: self.rig.joint_count], shifts),
+            joints=JointSample(self.setup.joint_names, q, drive.qd, drive.effort),
             vision=vision,
             shape=shape,
             curvatures=c,

@@ -17,13 +17,22 @@ The scripted scenarios (control/scripted.py) use the same geometry with poses fr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from paperviz.errors import InvalidParameter
-from paperviz.hand.grasp import PadSpec, SlipEvent, span_pulls
+from paperviz.hand.grasp import PadSpec, SlipEvent
 from paperviz.paper.model import SheetModel
+
+
+def _pair(value) -> tuple[float, float]:
+    """A number for both hands, or a (left, right) pair."""
+    if np.ndim(value) == 0:
+        v = float(value)
+        return v, v
+    return float(value[0]), float(value[1])
 
 
 def rot_y(a: float) -> np.ndarray:
@@ -59,16 +68,32 @@ class TwoHandPads:
         pivots = (q0[model.index(0, ny // 2)] * [1, 0, 1], q0[model.index(nx - 1, ny // 2)] * [1, 0, 1])
         return cls(model, np.array(left + right, dtype=np.int32), len(left), pivots)
 
+    def __post_init__(self) -> None:
+        # Held in each pad's frame (about its pivot), and the span between the pads at rest:
+        # targets() and pull_n() run every millisecond.
+        rest = self.model.particle_q_rest[self.ids]
+        n = self.n_left
+        object.__setattr__(self, "_rel", (rest[:n] - self.pivots[0], rest[n:] - self.pivots[1]))
+        object.__setattr__(self, "_rest_span", float(np.linalg.norm(rest[n:].mean(axis=0) - rest[:n].mean(axis=0))))
+
     def targets(self, inward_m, lift_m, tilt_rad) -> np.ndarray:
         """(P, 3) positions of the held particles for a pose: each value a number (the left
         hand's; the right mirrors it) or a (left, right) pair."""
-        inward, lift, tilt = (np.broadcast_to(np.asarray(v, dtype=np.float64), (2,)) for v in (inward_m, lift_m, tilt_rad))
-        q0 = self.model.particle_q_rest[self.ids]
-        piv_l, piv_r = self.pivots
-        # Left pad: rotating by −tilt about y raises the inner column for a positive tilt.
-        lp = (q0[: self.n_left] - piv_l) @ rot_y(-tilt[0]).T + piv_l + [inward[0], 0.0, lift[0]]
-        rp = (q0[self.n_left:] - piv_r) @ rot_y(tilt[1]).T + piv_r + [-inward[1], 0.0, lift[1]]
-        return np.concatenate([lp, rp])
+        inward, lift, tilt = _pair(inward_m), _pair(lift_m), _pair(tilt_rad)
+        out = np.empty((len(self.ids), 3))
+        n = self.n_left
+        # Each pad turns about y through its pivot: the left one by −tilt, which raises its
+        # inner column for a positive tilt; the right one mirrors it.
+        for side, (rel, part, angle, shift) in enumerate((
+            (self._rel[0], out[:n], -tilt[0], inward[0]),
+            (self._rel[1], out[n:], tilt[1], -inward[1]),
+        )):
+            c, s = math.cos(angle), math.sin(angle)
+            piv = self.pivots[side]
+            part[:, 0] = c * rel[:, 0] + s * rel[:, 2] + (piv[0] + shift)
+            part[:, 1] = rel[:, 1] + piv[1]
+            part[:, 2] = c * rel[:, 2] - s * rel[:, 0] + (piv[2] + lift[side])
+        return out
 
     def held_positions(self, pose: dict) -> np.ndarray:
         """(P, 3) held particles for a reached pose {inward_m, lift_m, tilt_rad} (TwoHandDrive)."""
@@ -81,13 +106,12 @@ class TwoHandPads:
 
     def pull_n(self, held_q: np.ndarray, pad: PadSpec) -> float:
         """Pull (N) on each pad from overstretching the sheet between them (sponge shear),
-        for held particles at held_q (P, 3); 0 while the span is slack or bent."""
+        for held particles at held_q (P, 3); 0 while the span is slack or bent: span_pulls
+        for these two grips (each pad two faces of shear_stiffness_n_m, the two in series)."""
         n = self.n_left
-        rest = self.model.particle_q_rest[self.ids]
-        centres_rest = np.stack([rest[:n].mean(axis=0), rest[n:].mean(axis=0)])
-        centres_now = np.stack([held_q[:n].mean(axis=0), held_q[n:].mean(axis=0)])
-        k = np.full(2, 2.0 * pad.shear_stiffness_n_m)  # two faces per pinch
-        return float(np.linalg.norm(span_pulls(centres_rest, centres_now, k)[1]))
+        now = float(np.linalg.norm(held_q[n:].mean(axis=0) - held_q[:n].mean(axis=0)))
+        over = now - self._rest_span
+        return pad.shear_stiffness_n_m * over if over > 0.0 else 0.0
 
 
 class SlipWatch:
@@ -137,12 +161,21 @@ class OneHandFingers:
         pivot = np.array([0.0, model.particle_q_rest[0, 1] - arm_radius_m, 0.0])
         return cls(model, ids, middle, pivot)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_rel", self.model.particle_q_rest[self.ids] - self.pivot)  # about the arm's axis
+
     def targets(self, pitch_rad: float, push_m: float, corners_m: float = 0.0) -> np.ndarray:
         """(P, 3) positions of the held particles for an arm pitch, the middle finger raised by
         push_m and the corner fingers lowered by corners_m (in the hand's frame)."""
-        dz = np.where(self.middle, push_m, -corners_m)
-        p = self.model.particle_q_rest[self.ids] + dz[:, None] * [0.0, 0.0, 1.0]
-        return (p - self.pivot) @ rot_x(pitch_rad).T + self.pivot
+        rel = self._rel
+        y = rel[:, 1]
+        z = rel[:, 2] + np.where(self.middle, float(push_m), -float(corners_m))
+        c, s = math.cos(pitch_rad), math.sin(pitch_rad)  # about x through the pivot
+        out = np.empty_like(rel)
+        out[:, 0] = rel[:, 0] + self.pivot[0]
+        out[:, 1] = c * y - s * z + self.pivot[1]
+        out[:, 2] = s * y + c * z + self.pivot[2]
+        return out
 
     def held_positions(self, pose: dict) -> np.ndarray:
         """(P, 3) held particles for a reached pose {pitch_rad, middle_m, corners_m} (OneHandDrive)."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import time
 
 from tests.browser.live_page import (
     canvas_variance,
@@ -98,3 +99,46 @@ def test_a_tab_over_the_cap_is_told_why_and_can_watch(server, pages):
     late.get_by_role("button", name="Watch").click()
     wait_for(lambda: "watching tab" in status(late) and samples(late) > 0, timeout_s=30)
     assert server.live()["simulations"] == 2  # watching takes no slot
+
+
+def test_a_browser_that_stops_reading_stalls_nobody(server, pages):
+    """A tab whose connection still stands but reads nothing (a frozen laptop) while its
+    simulation runs; another tab's run goes on at its speed and finishes."""
+    import msgspec
+    import zstandard
+    from viser import _messages as vm
+    from websockets.sync.client import connect
+
+    import viser
+
+    camera = vm.ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.4, 0.2), fov=0.9, near=0.01,
+                                    far=100.0, image_height=800, image_width=1200, look_at=(0.0, 0.0, 0.0),
+                                    up_direction=(0.0, 0.0, 1.0))
+    ws_url = server.url.replace("http", "ws") + "/live"
+    frozen = connect(ws_url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None, compression=None)
+    try:
+        frozen.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
+        run_button = None
+        while True:  # read the whole page once (until it goes quiet), to find its Run button
+            try:
+                frame = frozen.recv(timeout=2 if run_button else 30)
+            except TimeoutError:
+                break
+            size = int.from_bytes(frame[8:16], "little")
+            for m in msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompress(frame[16:16 + size]))["messages"]:
+                if m.get("type") == "GuiButtonMessage" and m["props"].get("label") == "Run":
+                    run_button = m["uuid"]
+        click = vm.GuiUpdateMessage(run_button, {"value": True})
+        frozen.send(msgspec.msgpack.encode(click.as_serializable_dict()))  # runs, and never reads again
+        wait_for(lambda: server.live()["simulations"] >= 1, timeout_s=30)
+        page = pages(server.url + "/live")
+        connected(page)
+        set_number(page, "Speed ×", 0.5)
+        start = time.monotonic()
+        run(page)
+        wait_for(lambda: "Success" in status(page), timeout_s=120)
+        took = time.monotonic() - start
+        assert took < 60, took  # 2.6 s of sim at 0.5×: seconds, not a stall
+        assert server.live()["clients"] >= 2  # the frozen one is still connected
+    finally:
+        frozen.close()

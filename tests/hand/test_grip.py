@@ -60,3 +60,36 @@ def test_one_hand_fingers_swing_about_the_arm_axis_and_push_the_middle_up(a4):
     pushed = fingers.held_positions({"pitch_rad": 0.0, "middle_m": 0.01, "corners_m": 0.01})
     np.testing.assert_allclose(pushed[fingers.middle, 2], 0.01)
     np.testing.assert_allclose(pushed[~fingers.middle, 2], -0.01)
+
+
+def test_the_pads_pull_is_span_pulls_for_the_two_grips_and_targets_turn_each_pad_rigidly(a4):
+    from paperviz.hand.grasp import span_pulls
+    from paperviz.hand.grip import rot_y
+
+    pads = TwoHandPads.on(a4, 2, a4.ny // 2)
+    rest = a4.particle_q_rest[pads.ids]
+    n = pads.n_left
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        inward, lift, tilt = rng.uniform(-0.02, 0.02, 2), rng.uniform(-0.01, 0.01, 2), rng.uniform(-0.6, 0.6, 2)
+        q = pads.targets(inward, lift, tilt)
+        # the left pad as a matrix rotation about its pivot, then moved (the right mirrors it)
+        piv = pads.pivots[0]
+        left = (rest[:n] - piv) @ rot_y(-tilt[0]).T + piv + [inward[0], 0.0, lift[0]]
+        np.testing.assert_allclose(q[:n], left, atol=1e-15)
+        k = np.full(2, 2 * SPONGE_PAD.shear_stiffness_n_m)
+        expected = np.linalg.norm(span_pulls(np.stack([rest[:n].mean(0), rest[n:].mean(0)]),
+                                             np.stack([q[:n].mean(0), q[n:].mean(0)]), k)[1])
+        assert pads.pull_n(q, SPONGE_PAD) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def test_one_hand_targets_are_the_rotation_about_the_arm_axis(a4):
+    from paperviz.hand.grip import rot_x
+
+    fingers = OneHandFingers.on(a4)
+    rest = a4.particle_q_rest[fingers.ids]
+    for pitch, push, corners in ((0.3, 0.0, 0.0), (-0.35, 0.02, 0.01), (0.0, 0.015, 0.0)):
+        dz = np.where(fingers.middle, push, -corners)
+        p = rest + dz[:, None] * [0.0, 0.0, 1.0]
+        expected = (p - fingers.pivot) @ rot_x(pitch).T + fingers.pivot
+        np.testing.assert_allclose(fingers.targets(pitch, push, corners), expected, atol=1e-15)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from dataclasses import asdict
 from typing import TYPE_CHECKING, Any
 
 import viser
@@ -83,7 +84,7 @@ class LiveSession:
         self.watching: LiveSession | None = None
         self.watchers: set[LiveSession] = set()
         self._next_plot = 0.0
-        self._pending_what_if: str | None = None
+        self._pending_label = ""  # the run asked for, named before its worker says it started
         self.closed = False
         self.scene = SceneView(client.scene)
         client.camera.position = (0.26, -0.36, 0.2)
@@ -166,8 +167,7 @@ class LiveSession:
     def config(self, preset: str | None = None) -> dict:
         """The trial's parameters from the controls (a what-if preset sets its own)."""
         if preset is not None:
-            w = what_if(preset)
-            return {**w.trial_config(seed=int(self.seed.value)).__dict__}
+            return asdict(what_if(preset).trial_config(seed=int(self.seed.value)))
         orientation = None if self.orientation.value == "usual" else self.orientation.value
         scenario = self.operation.value
         return {
@@ -290,7 +290,7 @@ class LiveSession:
         if worker is not self.worker:
             return  # a message from a worker this tab already gave back
         if kind == "started":
-            run = RunState(payload, getattr(self, "_pending_label", ""))
+            run = RunState(payload, self._pending_label)
             with self._lock:
                 self.run = run
             for view in self._views():
