@@ -46,15 +46,23 @@ class _Work:
 
 
 _local = threading.local()
+_WORK_SLOTS = 2  # models stepped in turn (two trials side by side) keep their scratch
 
 
 def _work(model: SheetModel) -> _Work:
-    cache = getattr(_local, "work", None)
-    if cache is None:
-        cache = _local.work = weakref.WeakKeyDictionary()
-    w = cache.get(model)
-    if w is None:
-        w = cache[model] = _Work(model)
+    """The scratch of the last models stepped on this thread: a few (~100 KB each), released
+    as soon as other models step, not whenever the garbage collector gets to a dead model."""
+    slots = getattr(_local, "work", None)
+    if slots is None:
+        slots = _local.work = []
+    for i, (ref, w) in enumerate(slots):
+        if ref() is model:
+            if i:
+                slots.insert(0, slots.pop(i))
+            return w
+    w = _Work(model)
+    slots.insert(0, (weakref.ref(model), w))
+    del slots[_WORK_SLOTS:]
     return w
 
 
