@@ -15,7 +15,7 @@ import numpy as np
 from paperviz.view.display import EDGES, SHAPES, PlotSamples
 
 BEND_SERIES = ("time (s)", "α bend, camera", "β bend, camera", "α bend, true", "β bend, true", "straight +",
-               "straight −", "trigger fired", "edge not seen")
+               "straight −", "trigger fired", "hand switched", "edge not seen")
 BEND_RANGE_RAD = (-3.0, 3.0)  # the bend plot's fixed y range; the "edge not seen" marks sit near its bottom
 NOT_SEEN_AT = -2.7
 # Shape rows from the top: the goal A first.
@@ -34,6 +34,7 @@ class PlotHistory:
         self._rows: np.ndarray | None = None
         self.triggers: list[tuple[float, str]] = []  # (time s, edge)
         self.switches: list[tuple[float, str]] = []  # (time s, phase that ended)
+        self.hand_switches: list[tuple[float, str]] = []  # (time s, edge) a straight-edge exit switched the hand
 
     def add(self, samples: PlotSamples, events=()) -> None:
         if len(samples):
@@ -45,6 +46,8 @@ class PlotHistory:
                 self.triggers.append((float(e["time_s"]), str(e["edge"])))
             elif e["kind"] == "switch":
                 self.switches.append((float(e["time_s"]), str(e["phase"])))
+                if e.get("edge"):
+                    self.hand_switches.append((float(e["time_s"]), str(e["edge"])))
 
     def _all(self) -> np.ndarray:
         if self._rows is None:
@@ -64,22 +67,20 @@ class PlotHistory:
         return keep
 
     def bend_series(self, max_points: int = 800) -> tuple[np.ndarray, ...]:
-        """(time, α camera, β camera, α true, β true, +straight, −straight, trigger marks, not
-        seen), each (K,) float64, 1 ≤ K ≤ max_points + 1 (a run with no sample yet gives one
-        NaN row: a chart needs a point to start from). Trigger marks are NaN except at the
-        sample nearest each firing, where they are the fired edge's camera bend; "not seen" is
-        NOT_SEEN_AT where a watched edge has no camera bend, NaN elsewhere."""
+        """(time, α camera, β camera, α true, β true, +straight, −straight, trigger marks,
+        switch marks, not seen), each (K,) float64, 1 ≤ K ≤ max_points + 1 (a run with no
+        sample yet gives one NaN row: a chart needs a point to start from). Trigger marks are
+        NaN except at the sample nearest each firing of the straightness trigger, switch marks
+        at each switch of the hand out of a phase that waited for a straight edge (by its
+        trigger, its fixed time or its timeout): there they are the edge's camera bend (its
+        true bend without one). "Not seen" is NOT_SEEN_AT where a watched edge has no camera
+        bend, NaN elsewhere."""
         rows = self._all()
         keep = self._kept(max_points)
         r = rows[keep] if len(rows) else np.full((1, 6), np.nan)
         t = r[:, 0] if len(rows) else np.zeros(1)
-        marks = np.full(len(t), np.nan)
-        for time_s, edge in self.triggers:
-            if len(t):
-                i = int(np.argmin(np.abs(t - time_s)))
-                col = 1 if edge == "alpha" else 2
-                v = r[i, col]
-                marks[i] = v if np.isfinite(v) else r[i, col + 2]
+        marks = self._marks(t, r, self.triggers)
+        switched = self._marks(t, r, self.hand_switches)
         flat = np.full(len(t), self.straight_bend_rad)
         cols = [1 + EDGES.index(e) for e in self.watched]
         lost = np.zeros(len(t), dtype=bool)
@@ -88,7 +89,18 @@ class PlotHistory:
         if not len(rows):
             lost[:] = False
         not_seen = np.where(lost, NOT_SEEN_AT, np.nan)
-        return (t, r[:, 1], r[:, 2], r[:, 3], r[:, 4], flat, -flat, marks, not_seen)
+        return (t, r[:, 1], r[:, 2], r[:, 3], r[:, 4], flat, -flat, marks, switched, not_seen)
+
+    @staticmethod
+    def _marks(t: np.ndarray, r: np.ndarray, at: list[tuple[float, str]]) -> np.ndarray:
+        marks = np.full(len(t), np.nan)
+        if len(r) and np.isfinite(t).all():
+            for time_s, edge in at:
+                i = int(np.argmin(np.abs(t - time_s)))
+                col = 1 + EDGES.index(edge)
+                v = r[i, col]
+                marks[i] = v if np.isfinite(v) else r[i, col + 2]
+        return marks
 
     def shape_series(self, max_points: int = 800) -> tuple[np.ndarray, ...]:
         """(time, row of A, row of B, …, row of E): each letter's row (A at the top) where the

@@ -86,11 +86,15 @@ def test_the_plot_keeps_the_whole_run_and_draws_it_decimated(one_handed):
         h.add(d.samples, d.events)
     assert len(h) == trial.result.frames
     series = h.bend_series(max_points=200)
-    assert len(series) == 9 and all(len(s) == len(series[0]) for s in series) and len(series[0]) <= 201
+    assert len(series) == 10 and all(len(s) == len(series[0]) for s in series) and len(series[0]) <= 201
     t, marks = series[0], series[7]
     fired = [time for time, edge in h.triggers]
     assert fired and np.count_nonzero(np.isfinite(marks)) == len({int(np.argmin(np.abs(t - f))) for f in fired})
     assert np.all(series[5] == 0.02) and np.all(series[6] == -0.02)
+    # The one switch that waited for the camera (swing-down, on β) is marked, on β, at its time.
+    (switched,) = np.flatnonzero(np.isfinite(series[8]))
+    down = trial.result.trigger_times["swing-down"]
+    assert abs(t[switched] - down) <= 0.02 and np.isfinite(series[8][switched])
     shapes = h.shape_series(max_points=200)
     rows = np.stack(shapes[1:])
     assert np.all(np.sum(np.isfinite(rows), axis=0) == 1)  # one shape at every time
@@ -104,7 +108,7 @@ def test_an_edge_the_camera_did_not_see_is_marked():
     nan = np.nan
     h.add(PlotSamples(np.array([0.1, 0.2, 0.3]), np.array([nan] * 3), np.array([0.5, nan, 0.4]),
                       np.zeros(3), np.zeros(3), np.array([3.0, 3.0, 3.0])))
-    not_seen = h.bend_series()[8]
+    not_seen = h.bend_series()[9]
     assert np.isnan(not_seen[0]) and not_seen[1] == NOT_SEEN_AT and np.isnan(not_seen[2])
     empty = PlotHistory(0.02).bend_series()
     assert all(len(s) == 1 for s in empty)  # a chart starts from one (empty) point

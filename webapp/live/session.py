@@ -48,7 +48,9 @@ BEND_SERIES = (
     {"label": "β true", "stroke": "#d62728", "width": 1, "dash": [4, 4]},
     {"label": "straight +", "stroke": "#888888", "width": 1, "dash": [2, 3]},
     {"label": "straight −", "stroke": "#888888", "width": 1, "dash": [2, 3]},
-    {"label": "trigger fired", "stroke": "#f5a623", "width": 0, "points": {"show": True, "size": 11, "fill": "#f5a623"}},
+    {"label": "trigger fired", "stroke": "#f5a623", "width": 0, "points": {"show": True, "size": 7, "fill": "#f5a623"}},
+    {"label": "hand switched", "stroke": "#111111", "width": 0,
+     "points": {"show": True, "size": 13, "fill": "#2ca02c", "width": 2}},
     {"label": "edge not seen", "stroke": "#e41a1c", "width": 0, "points": {"show": True, "size": 4, "fill": "#e41a1c"}},
 )
 BEND_SCALES = {"x": {"time": False}, "y": {"range": list(BEND_RANGE_RAD), "auto": False}}
