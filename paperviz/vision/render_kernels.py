@@ -163,7 +163,7 @@ def _span_chunk(typingctx, zbuf, img, y, x0, valid, i0, start, step, level, deca
     return sig, codegen
 
 
-@numba.njit(cache=True, boundscheck=False, error_model="numpy")
+@numba.njit(cache=True, boundscheck=False, error_model="numpy", inline="always")
 def fill_triangle_rows(img, zbuf, spans, bbox, u0, v0, w0, u1, v1, w1, u2, v2, w2, level, mode, row_lo, row_hi):
     """fill_triangle, pixel for pixel the same (the same arithmetic, the same results in img,
     zbuf, spans and bbox), faster: the span of every row first, in a loop LLVM vectorises,
