@@ -602,7 +602,7 @@ def _project_hinges(g, cst, lam, off, lo, n, dq, use_lam):
         dq[11 * BATCH + j] = d3 * nbz
 
 
-@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+@numba.njit(cache=True, error_model="numpy", boundscheck=False, inline="always")
 def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
     n = k1 - k0
     for j in range(n):
@@ -626,7 +626,7 @@ def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
             lam[lo + j] = dq[6 * BATCH + j]
 
 
-@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+@numba.njit(cache=True, error_model="numpy", boundscheck=False, inline="always")
 def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
     n = k1 - k0
     for j in range(n):
