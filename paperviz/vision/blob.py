@@ -8,6 +8,8 @@ microseconds, where a connected-components pass costs tens.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -21,15 +23,7 @@ def seeded_blob(roi, cut, cu, cv, min_area, max_area, stack):
     dot cut by the border) or when its area is outside [min_area, max_area].
     """
     h, w = roi.shape
-    best = -1
-    best_d = 1e18
-    for y in range(h):
-        for x in range(w):
-            if roi[y, x] <= cut:
-                d = (x - cu) ** 2 + (y - cv) ** 2
-                if d < best_d:
-                    best_d = d
-                    best = y * w + x
+    best = _nearest_dark(roi, cut, cu, cv)
     if best < 0:
         return np.nan, np.nan
     seen = np.zeros((h, w), dtype=np.bool_)
@@ -62,3 +56,36 @@ def seeded_blob(roi, cut, cu, cv, min_area, max_area, stack):
     if touches or area < min_area or area > max_area:
         return np.nan, np.nan
     return su / area, sv / area
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _nearest_dark(roi, cut, cu, cv):
+    """y·w + x of the pixel ≤ cut with the least d = (x − cu)² + (y − cv)², the first in
+    row-major order among equal d (-1 if none): what a row-major scan keeping d < best finds.
+
+    Rows are visited outward from cv, in order of (y − cv)², and the search stops at a row
+    whose (y − cv)² exceeds the best d, since d ≥ (y − cv)² there: a dot under the seed is
+    found in a few rows, not the whole window."""
+    h, w = roi.shape
+    best = -1
+    best_d = 1e18
+    up = min(max(int(math.floor(cv)), -1), h - 1)  # next row looked at above (going down in y)
+    down = up + 1  # and below
+    while up >= 0 or down < h:
+        if down >= h or (up >= 0 and (up - cv) ** 2 <= (down - cv) ** 2):
+            y = up
+            up -= 1
+        else:
+            y = down
+            down += 1
+        dy2 = (y - cv) ** 2
+        if dy2 > best_d:
+            break
+        for x in range(w):
+            if roi[y, x] <= cut:
+                d = (x - cu) ** 2 + dy2
+                idx = y * w + x
+                if d < best_d or (d == best_d and idx < best):
+                    best_d = d
+                    best = idx
+    return best
