@@ -9,6 +9,9 @@ import math
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 
 @numba.njit(cache=True, fastmath=False, boundscheck=False)
@@ -397,7 +400,7 @@ def state_bounds(q, qd):
 # is that of step_kernel rearranged (fewer divisions, fused multiply–adds, a polynomial
 # arctangent): the same model, different rounding (~1e-16 per projection).
 
-BATCH = 64  # a multiple of the SIMD width: the projection loops run to n rounded up to 4
+BATCH = 64  # a multiple of LANES: the projections run to n rounded up to LANES
 TWO_PI = 2.0 * math.pi
 INV_TWO_PI = 1.0 / (2.0 * math.pi)
 TAN_PI_8 = 0.41421356237309503
@@ -602,6 +605,221 @@ def _project_hinges(g, cst, lam, off, lo, n, dq, use_lam):
         dq[11 * BATCH + j] = d3 * nbz
 
 
+# The two projections again as explicit <LANES x double> LLVM IR (numba intrinsics): LLVM's
+# own vectoriser keeps to 256-bit vectors on this CPU, these run in 512-bit registers (and in
+# two 256-bit halves where there are none). The numba versions above are their readable
+# reference; tests compare the two.
+
+LANES = 8  # constraints projected at once: <8 x double>, one AVX-512 register
+
+
+class _Vec:
+    """<LANES x double> arithmetic on an IRBuilder, for the projections below (llvmlite has no
+    contraction flags: the fused multiply–adds are explicit)."""
+
+    def __init__(self, builder):
+        self.b = builder
+        self.t = ir.VectorType(ir.DoubleType(), LANES)
+        mod = builder.module
+        t = self.t
+        suffix = f"v{LANES}f64"
+
+        def fn(name, nargs):
+            return cgutils.get_or_insert_function(mod, ir.FunctionType(t, [t] * nargs), f"llvm.{name}.{suffix}")
+
+        self._sqrt = fn("sqrt", 1)
+        self._floor = fn("floor", 1)
+        self._fabs = fn("fabs", 1)
+        self._copysign = fn("copysign", 2)
+        self._fma = fn("fma", 3)
+
+    def c(self, x):
+        return ir.Constant(self.t, [float(x)] * LANES)
+
+    def add(self, a, b):
+        return self.b.fadd(a, b)
+
+    def sub(self, a, b):
+        return self.b.fsub(a, b)
+
+    def mul(self, a, b):
+        return self.b.fmul(a, b)
+
+    def div(self, a, b):
+        return self.b.fdiv(a, b)
+
+    def fma(self, a, b, c):  # a·b + c, one rounding
+        return self.b.call(self._fma, [a, b, c])
+
+    def neg(self, a):
+        return self.b.fneg(a)
+
+    def sqrt(self, a):
+        return self.b.call(self._sqrt, [a])
+
+    def floor(self, a):
+        return self.b.call(self._floor, [a])
+
+    def abs(self, a):
+        return self.b.call(self._fabs, [a])
+
+    def copysign(self, a, s):
+        return self.b.call(self._copysign, [a, s])
+
+    def gt(self, a, b):
+        return self.b.fcmp_ordered(">", a, b)
+
+    def ge(self, a, b):
+        return self.b.fcmp_ordered(">=", a, b)
+
+    def sel(self, m, a, b):
+        return self.b.select(m, a, b)
+
+    def max(self, a, b):
+        return self.sel(self.gt(a, b), a, b)
+
+    def min(self, a, b):
+        return self.sel(self.gt(a, b), b, a)
+
+    def dot3(self, ax, ay, az, bx, by, bz):  # ((ax·bx + ay·by) + az·bz) with fused steps
+        return self.fma(az, bz, self.fma(ay, by, self.mul(ax, bx)))
+
+    def cross_part(self, a, b, c, d):  # a·b − c·d
+        return self.fma(a, b, self.neg(self.mul(c, d)))
+
+
+def _atan2(v, y, x):
+    """atan2_poly on vectors."""
+    ax, ay = v.abs(x), v.abs(y)
+    mx, mn = v.max(ax, ay), v.min(ax, ay)
+    big = v.gt(mn, v.mul(v.c(0.41421356237309503), mx))
+    num = v.sel(big, v.sub(mn, mx), mn)
+    den = v.sel(big, v.add(mn, mx), mx)
+    r = v.sel(v.gt(den, v.c(0.0)), v.div(num, den), v.c(0.0))
+    s = v.mul(r, r)
+    p = v.c(-0.01920252926841228)
+    for k in (0.039253696320618564, -0.05086254885823143, 0.05858311810501153, -0.06664531369805009,
+              0.07692184699371778, -0.0909090464769568, 0.11111111017100327, -0.1428571428469138,
+              0.19999999999995652, -0.3333333333333333):
+        p = v.fma(p, s, v.c(k))
+    t = v.fma(v.mul(r, s), p, r)
+    t = v.sel(big, v.add(v.c(0.7853981633974483), t), t)
+    t = v.sel(v.gt(ay, ax), v.sub(v.c(1.5707963267948966), t), t)
+    t = v.sel(v.gt(v.c(0.0), x), v.sub(v.c(3.141592653589793), t), t)
+    return v.copysign(t, y)
+
+
+def _hinge_math(v, rows, lm):
+    """_project_hinges on vectors: rows are g's 9 rows then the 7 constants, lm the λ; returns
+    the 13 rows of dq."""
+    ex, ey, ez, ax, ay, az, bx, by, bz, rest, al, active, w0, w1, w2, w3 = rows
+    nax = v.cross_part(ey, az, ez, ay)
+    nay = v.cross_part(ez, ax, ex, az)
+    naz = v.cross_part(ex, ay, ey, ax)
+    nbx = v.cross_part(by, ez, bz, ey)
+    nby = v.cross_part(bz, ex, bx, ez)
+    nbz = v.cross_part(bx, ey, by, ex)
+    e2 = v.dot3(ex, ey, ez, ex, ey, ez)
+    na2 = v.dot3(nax, nay, naz, nax, nay, naz)
+    nb2 = v.dot3(nbx, nby, nbz, nbx, nby, nbz)
+    b = v.b
+    ok = b.and_(b.and_(v.ge(e2, v.c(1e-24)), v.ge(na2, v.c(1e-30))), b.and_(v.ge(nb2, v.c(1e-30)), v.gt(active, v.c(0.0))))
+    e2 = v.max(e2, v.c(1e-24))
+    na2 = v.max(na2, v.c(1e-30))
+    nb2 = v.max(nb2, v.c(1e-30))
+    e_len = v.sqrt(e2)
+    r = v.div(v.c(1.0), v.mul(v.mul(e_len, na2), nb2))
+    inv_e = v.mul(v.mul(na2, nb2), r)
+    ga = v.mul(v.mul(e_len, nb2), r)
+    gb = v.mul(v.mul(e_len, na2), r)
+    cx = v.cross_part(nay, nbz, naz, nby)
+    cy = v.cross_part(naz, nbx, nax, nbz)
+    cz = v.cross_part(nax, nby, nay, nbx)
+    theta = v.neg(_atan2(v, v.mul(v.dot3(cx, cy, cz, ex, ey, ez), inv_e), v.dot3(nax, nay, naz, nbx, nby, nbz)))
+    c = v.sub(theta, rest)
+    c = v.fma(v.c(-2.0 * math.pi), v.floor(v.mul(v.add(c, v.c(math.pi)), v.c(1.0 / (2.0 * math.pi)))), c)
+    a_on_e = v.mul(v.dot3(ax, ay, az, ex, ey, ez), inv_e)
+    b_on_e = v.mul(v.dot3(bx, by, bz, ex, ey, ez), inv_e)
+    s0a = v.mul(v.sub(a_on_e, e_len), ga)
+    s0b = v.mul(v.sub(b_on_e, e_len), gb)
+    s1a = v.neg(v.mul(a_on_e, ga))
+    s1b = v.neg(v.mul(b_on_e, gb))
+    g0x = v.fma(s0a, nax, v.mul(s0b, nbx))
+    g0y = v.fma(s0a, nay, v.mul(s0b, nby))
+    g0z = v.fma(s0a, naz, v.mul(s0b, nbz))
+    g1x = v.fma(s1a, nax, v.mul(s1b, nbx))
+    g1y = v.fma(s1a, nay, v.mul(s1b, nby))
+    g1z = v.fma(s1a, naz, v.mul(s1b, nbz))
+    denom = v.fma(w0, v.dot3(g0x, g0y, g0z, g0x, g0y, g0z),
+                  v.fma(w1, v.dot3(g1x, g1y, g1z, g1x, g1y, g1z),
+                        v.fma(w2, v.mul(e2, ga), v.fma(w3, v.mul(e2, gb), al))))
+    dl = v.div(v.fma(v.neg(al), lm, v.neg(c)), denom)
+    dl = v.sel(ok, dl, v.c(0.0))
+    d0 = v.mul(w0, dl)
+    d1 = v.mul(w1, dl)
+    d2 = v.mul(v.mul(w2, dl), v.mul(e_len, ga))
+    d3 = v.mul(v.mul(w3, dl), v.mul(e_len, gb))
+    return [v.mul(d0, g0x), v.mul(d0, g0y), v.mul(d0, g0z), v.mul(d1, g1x), v.mul(d1, g1y), v.mul(d1, g1z),
+            v.mul(d2, nax), v.mul(d2, nay), v.mul(d2, naz), v.mul(d3, nbx), v.mul(d3, nby), v.mul(d3, nbz),
+            v.add(lm, dl)]
+
+
+def _distance_math(v, rows, lm):
+    """_project_distances on vectors: rows are g's 3 rows then the 5 constants, lm the λ;
+    returns the 7 rows of dq."""
+    dx, dy, dz, rest, al, inv, wa, wb = rows
+    length = v.sqrt(v.dot3(dx, dy, dz, dx, dy, dz))
+    ok = v.ge(length, v.c(1e-12))
+    dl = v.mul(v.fma(v.neg(al), lm, v.sub(rest, length)), inv)
+    dl = v.sel(ok, dl, v.c(0.0))
+    s = v.div(dl, v.sel(ok, length, v.c(1.0)))
+    sa = v.mul(wa, s)
+    sb = v.mul(wb, s)
+    return [v.mul(sa, dx), v.mul(sa, dy), v.mul(sa, dz), v.mul(sb, dx), v.mul(sb, dy), v.mul(sb, dz), v.add(lm, dl)]
+
+
+def _lanes_codegen(n_g, n_cst, math_fn):
+    def codegen(context, builder, signature, args):
+        gty, cty, lty, _, _, _, dty, _ = signature.args
+        garr = context.make_array(gty)(context, builder, args[0])
+        carr = context.make_array(cty)(context, builder, args[1])
+        larr = context.make_array(lty)(context, builder, args[2])
+        darr = context.make_array(dty)(context, builder, args[6])
+        off, lo, j0, use_lam = args[3], args[4], args[5], args[7]
+        v = _Vec(builder)
+        i64 = ir.IntType(64)
+        vp = ir.PointerType(v.t)
+
+        def ptr(aty, arr, index):
+            return builder.bitcast(cgutils.get_item_pointer(context, builder, aty, arr, [index], wraparound=False), vp)
+
+        def at(base, r):
+            return builder.add(base, ir.Constant(i64, r * BATCH))
+
+        rows = [builder.load(ptr(gty, garr, at(j0, r)), align=8) for r in range(n_g)]
+        cbase = builder.add(off, j0)
+        rows += [builder.load(ptr(cty, carr, at(cbase, r)), align=8) for r in range(n_cst)]
+        lam_v = builder.load(ptr(lty, larr, builder.add(lo, j0)), align=8)
+        lm = builder.select(builder.icmp_unsigned("!=", use_lam, ir.Constant(use_lam.type, 0)), lam_v, v.c(0.0))
+        for r, val in enumerate(math_fn(v, rows, lm)):
+            builder.store(val, ptr(dty, darr, at(j0, r)), align=8)
+        return context.get_dummy_value()
+
+    return codegen
+
+
+@intrinsic
+def _hinge_lanes(typingctx, g, cst, lam, off, lo, j0, dq, use_lam):
+    """_project_hinges for the LANES constraints from column j0 (same arguments)."""
+    return types.void(g, cst, lam, off, lo, j0, dq, use_lam), _lanes_codegen(9, 7, _hinge_math)
+
+
+@intrinsic
+def _distance_lanes(typingctx, g, cst, lam, off, lo, j0, dq, use_lam):
+    """_project_distances for the LANES constraints from column j0 (same arguments)."""
+    return types.void(g, cst, lam, off, lo, j0, dq, use_lam), _lanes_codegen(3, 5, _distance_math)
+
+
 @numba.njit(cache=True, error_model="numpy", boundscheck=False, inline="always")
 def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
     n = k1 - k0
@@ -612,7 +830,8 @@ def _distance_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
         g[BATCH + j] = q[a, 1] - q[c, 1]
         g[2 * BATCH + j] = q[a, 2] - q[c, 2]
     lo = b * BATCH
-    _project_distances(g, cst, lam, b * D_ROWS * BATCH, lo, (n + 3) & ~3, dq, use_lam)
+    for j0 in range(0, n, LANES):
+        _distance_lanes(g, cst, lam, b * D_ROWS * BATCH, lo, j0, dq, use_lam)
     for j in range(n):
         a = numba.uint64(ids[k0 + j, 0])
         c = numba.uint64(ids[k0 + j, 1])
@@ -641,7 +860,8 @@ def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
             g[(3 + d) * BATCH + j] = q[i2, d] - p0
             g[(6 + d) * BATCH + j] = q[i3, d] - p0
     lo = b * BATCH
-    _project_hinges(g, cst, lam, b * H_ROWS * BATCH, lo, (n + 3) & ~3, dq, use_lam)
+    for j0 in range(0, n, LANES):
+        _hinge_lanes(g, cst, lam, b * H_ROWS * BATCH, lo, j0, dq, use_lam)
     for j in range(n):
         k = k0 + j
         i0 = numba.uint64(ids[k, 0])

@@ -188,3 +188,34 @@ def test_the_polynomial_arctangent_is_within_two_ulp_everywhere():
     for y, x in zip(ys, xs):
         ref = math.atan2(y, x)
         assert abs(atan2_poly(y, x) - ref) <= 2 * np.spacing(abs(ref)) + 1e-300, (y, x)
+
+
+def test_the_vector_ir_projections_match_their_numba_reference():
+    """The batched kernel projects through explicit <8 x double> IR; the numba loops are the
+    readable statement of the same arithmetic (bar where the fused multiply–adds fall)."""
+    import numba
+
+    from paperviz.paper import kernels as k
+
+    @numba.njit
+    def ir(g, cst, lam, dq_h, dq_d, n):
+        for j0 in range(0, n, k.LANES):
+            k._hinge_lanes(g, cst, lam, 0, 0, j0, dq_h, True)
+            k._distance_lanes(g, cst, lam, 0, 0, j0, dq_d, True)
+
+    rng = np.random.default_rng(2)
+    b = k.BATCH
+    g = rng.normal(0.0, 0.01, k.G_ROWS * b)
+    g[6 * b: 9 * b] += 0.005  # wings off the edge
+    cst = np.abs(rng.normal(1.0, 0.5, k.H_ROWS * b))
+    cst[k.H_REST * b: (k.H_REST + 1) * b] = rng.uniform(-1.0, 1.0, b)
+    cst[k.H_ACTIVE * b: k.H_ACTIVE * b + 5] = 0.0  # a few with no stiffness
+    lam = rng.normal(0.0, 1e-3, b)
+    want_h, want_d = np.zeros(k.DQ_ROWS * b), np.zeros(k.DQ_ROWS * b)
+    k._project_hinges(g, cst, lam, 0, 0, b, want_h, True)
+    k._project_distances(g, cst, lam, 0, 0, b, want_d, True)
+    got_h, got_d = np.zeros(k.DQ_ROWS * b), np.zeros(k.DQ_ROWS * b)
+    ir(g, cst, lam, got_h, got_d, b)
+    np.testing.assert_allclose(got_h, want_h, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(got_d[: 7 * b], want_d[: 7 * b], rtol=1e-12, atol=1e-18)
+    assert np.all(got_h[: 5] == 0.0)  # the ones with no stiffness do not move
