@@ -144,6 +144,7 @@ class _Buffers:
     blurred: np.ndarray | None = None
     exposure: np.ndarray | None = None
     exposure_mean: np.ndarray | None = None
+    raster_stale: bool = False  # a frame was drawn straight into its output: raster is not the scene
     empty_verts: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     empty_starts: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.int64))
     empty_levels: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint8))
@@ -254,12 +255,16 @@ class FrameRenderer:
         levels = np.array([o.level for o in occluders], dtype=np.uint8)
         return verts, starts, levels
 
-    def _draw(self, q: np.ndarray, occ) -> None:
+    def _draw(self, q: np.ndarray, occ, into: np.ndarray | None = None) -> None:
+        """Draw the scene into the raster (or into `into`, a frame of background)."""
         b, o = self._buf, self.options
+        if into is None and b.raster_stale:
+            b.raster.fill(o.background)  # what the last clear would have left
+            b.raster_stale = False
         rot, eye, fx, fy, cx, cy = self._cam
         ids, w, du, dv = self._dots
         rk.render_scene(
-            b.raster, b.zbuf, b.spans, b.bbox, np.uint8(o.background),
+            b.raster if into is None else into, b.zbuf, b.spans, b.bbox, np.uint8(o.background),
             q, self._tris, rot, eye, fx, fy, cx, cy,
             self._light, float(o.paper_albedo), float(o.ambient), BACK_SIDE_FACTOR,
             ids, w, du, dv, DOT_SEGMENTS, o.marker_level, DOT_DEPTH_BIAS_M,
@@ -297,7 +302,20 @@ class FrameRenderer:
         Returns the (H, W) uint8 frame: `out`, or a new array.
         """
         qa = self._check_q(q)
-        self._draw(qa, self._occluder_arrays(occluders))
+        occ = self._occluder_arrays(occluders)
+        o = self.options
+        if self._noise is None and o.gain == 1.0 and o.offset == 0.0 and o.blur_sigma_px == 0.0:
+            # Nothing to apply after drawing: draw into the frame itself, filled with background,
+            # instead of copying the raster into it (the same pixels).
+            if out is None:
+                out = np.empty(self.frame_shape, dtype=np.uint8)
+            elif out.shape != self.frame_shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
+                raise InvalidParameter("out", (out.shape, out.dtype), f"a C-contiguous {self.frame_shape} uint8 array")
+            out.fill(o.background)
+            self._draw(qa, occ, into=out)
+            self._buf.raster_stale = True
+            return out
+        self._draw(qa, occ)
         return self._finish(self._buf.raster, out)
 
     def render_exposure(

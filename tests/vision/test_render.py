@@ -370,3 +370,21 @@ def test_the_two_pass_fill_draws_exactly_what_fill_triangle_draws():
     for a, b in zip(*bufs):
         np.testing.assert_array_equal(a, b)
     assert (bufs[0][1] > 0).mean() > 0.5  # most of the frame was drawn, much of it more than once
+
+
+def test_frames_do_not_depend_on_what_the_renderer_drew_before(model, camera, layouts):
+    """Plain frames are drawn straight into their output, exposures into the raster: any
+    order of the two gives each frame what a fresh renderer gives."""
+    rng = np.random.default_rng(8)
+    qs = [model.particle_q_rest + rng.normal(0.0, 0.004, model.particle_q_rest.shape) for _ in range(6)]
+    shared = FrameRenderer(model, camera, layouts)
+    buf = np.zeros(camera.frame_shape, np.uint8)
+    for k, q in enumerate(qs):
+        fresh = FrameRenderer(model, camera, layouts)
+        if k % 3 == 2:
+            got, want = shared.render_exposure([q, qs[k - 1]]), fresh.render_exposure([q, qs[k - 1]])
+        elif k % 3 == 1:
+            got, want = shared.render(q, out=buf), fresh.render(q)
+        else:
+            got, want = shared.render(q), fresh.render(q)
+        np.testing.assert_array_equal(got, want)
