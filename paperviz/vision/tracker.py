@@ -510,6 +510,19 @@ class _MarkerState:
         self.found = nfound
         return TrackResult(np.array((u, v)).T.copy(), np.array(nfound), newly_lost, reacquired)
 
+    def finish_in_order(self, nu: list[float], nv: list[float], uv: np.ndarray) -> TrackResult:
+        """finish() when every marker was found before and now, none coinciding and all in
+        order (_in_order): velocities and positions move on, nothing is lost or reacquired.
+        uv: (M, 2) the same positions, owned by the result."""
+        u, v, du, dv = self.u, self.v, self.du, self.dv
+        for i in range(self.count):
+            du[i] = nu[i] - u[i]
+            dv[i] = nv[i] - v[i]
+            u[i] = nu[i]
+            v[i] = nv[i]
+        self.found = [True] * self.count
+        return TrackResult(uv, np.ones(self.count, dtype=bool), (), ())
+
     def predicted(self, i: int) -> tuple[float, float]:
         """Where lost marker ``i`` should be now: last position + last velocity × frames lost.
 
@@ -617,10 +630,13 @@ class SelfWindowTracker:
             # The usual frame in one kernel call: every window inside the frame and apart from
             # the others, contrast enough, the seeded blob found. Anything else: the steps below.
             hits = self._hits
-            if _all_windows_hit(frame, np.array(u), np.array(v), win, self._sample_ranks[0], self._sample_ranks[1],
-                                s.min_contrast, s.min_area_px, s.max_area_px, self._stack, hits):
+            got = _all_windows_hit(frame, np.array(u), np.array(v), win, self._sample_ranks[0], self._sample_ranks[1],
+                                   s.min_contrast, s.min_area_px, s.max_area_px, self._stack, hits, s.window_px / 2)
+            if got:
                 nu = hits[:, 0].tolist()
                 nv = hits[:, 1].tolist()
+                if got == _HIT_IN_ORDER:  # finish() would drop nobody
+                    return st.finish_in_order(nu, nv, hits.copy())
                 return st.finish(nu, nv, [True] * m, [math.hypot(nu[i] - u[i], nv[i] - v[i]) for i in range(m)])
         return self._update_steps(frame)
 
@@ -819,26 +835,30 @@ class SelfWindowTracker:
         return best
 
 
+_HIT_IN_ORDER, _HIT = 1, 2
+
+
 @numba.njit(cache=True, boundscheck=False)
-def _all_windows_hit(frame, u, v, win, k_dark, k_bright, min_contrast, min_area, max_area, stack, hits):
+def _all_windows_hit(frame, u, v, win, k_dark, k_bright, min_contrast, min_area, max_area, stack, hits, coincide_px):
     """SelfWindowTracker.update's first two steps for M found markers at (u, v) (M,), when
     they go the usual way: no two windows overlap, each win×win window lies inside the frame,
     its dark and bright levels (ranks k_dark, k_bright of every other row and column, as the
     partition finds them) differ by min_contrast, and seeded_blob finds the dot. Then hits
-    (M, 2) gets the centres and it returns True; else False, and the caller does it all."""
+    (M, 2) gets the centres and it returns _HIT_IN_ORDER when _in_order(coincide_px) holds
+    for them, _HIT when not; else 0, and the caller does it all."""
     m = u.shape[0]
     rows, cols = frame.shape
     half = win // 2
     for i in range(m - 1):
         for j in range(i + 1, m):
             if -win < u[j] - u[i] < win and -win < v[j] - v[i] < win:
-                return False
+                return 0
     hist = np.empty(256, dtype=np.int64)
     for i in range(m):
         x0 = math.floor(u[i] + 0.5) - half
         y0 = math.floor(v[i] + 0.5) - half
         if x0 < 0 or y0 < 0 or x0 + win > cols or y0 + win > rows:
-            return False
+            return 0
         hist[:] = 0
         for y in range(y0, y0 + win, 2):
             for x in range(x0, x0 + win, 2):
@@ -854,14 +874,34 @@ def _all_windows_hit(frame, u, v, win, k_dark, k_bright, min_contrast, min_area,
                 bright = level
                 break
         if bright - dark < min_contrast:
-            return False
+            return 0
         cut = (dark + bright + 1) // 2 - 1
         bu, bv = seeded_blob(frame[y0:y0 + win, x0:x0 + win], cut, u[i] - x0, v[i] - y0, min_area, max_area, stack)
         if bu != bu:  # NaN: no dot there by the quick test
-            return False
+            return 0
         hits[i, 0] = x0 + bu
         hits[i, 1] = y0 + bv
-    return True
+    # _in_order with every marker found, the same operations.
+    c2 = coincide_px * coincide_px
+    for a in range(m - 1):
+        for b in range(a + 1, m):
+            du = hits[a, 0] - hits[b, 0]
+            dv = hits[a, 1] - hits[b, 1]
+            if du * du + dv * dv < c2:
+                return _HIT
+    if m < 3:
+        return _HIT_IN_ORDER
+    u0 = hits[0, 0]
+    v0 = hits[0, 1]
+    du = hits[m - 1, 0] - u0
+    dv = hits[m - 1, 1] - v0
+    last = -math.inf
+    for i in range(m):
+        proj = (hits[i, 0] - u0) * du + (hits[i, 1] - v0) * dv
+        if proj <= last:
+            return _HIT
+        last = proj
+    return _HIT_IN_ORDER
 
 
 def _spacing(u: list[float], v: list[float], found: list[bool]) -> float:
