@@ -468,7 +468,7 @@ def colour_batches(starts):
 def batched_work_size(particle_count: int, distance_batches: int, hinge_batches: int) -> int:
     """Length of the float64 scratch batched_step_kernel needs (see _work_views)."""
     n, bd, bh = particle_count, distance_batches, hinge_batches
-    return 4 * n + (D_ROWS + 1) * bd * BATCH + (H_ROWS + 1) * bh * BATCH
+    return 4 * n + (D_ROWS + 1) * bd * BATCH + (H_ROWS + 1) * bh * BATCH + 3 + n + 2 * bh * BATCH
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False)
@@ -486,7 +486,16 @@ def _work_views(work, n, bd, bh):
     lam_d = work[o:o + bd * BATCH]
     o += bd * BATCH
     lam_h = work[o:o + bh * BATCH]
-    return w, prev, dc, hc, lam_d, lam_h
+    o += bh * BATCH
+    # What the constants were made from: (made, h², grip count), grip ids, rest angles, stiffnesses.
+    made = work[o:o + 3]
+    o += 3
+    made_grip = work[o:o + n]
+    o += n
+    made_rest = work[o:o + bh * BATCH]
+    o += bh * BATCH
+    made_stiffness = work[o:o + bh * BATCH]
+    return w, prev, dc, hc, lam_d, lam_h, made, made_grip, made_rest, made_stiffness
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath=_FM)
@@ -878,37 +887,31 @@ def _hinge_batch(q, ids, cst, lam, b, k0, k1, g, dq, use_lam):
 
 
 @numba.njit(cache=True, error_model="numpy", boundscheck=False)
-def batched_step_kernel(
-    q, qd, inv_mass, grip_ids, grip_from, grip_to,
-    dist_ids, dist_rest, dist_compliance, dist_batches,
-    hinge_ids, hinge_rest, hinge_stiffness, hinge_batches, solve_hinges,
-    gravity, drag_rate, dt, substeps, iterations, work,
-):
-    """One time step dt of `substeps` XPBD substeps (compliant distances, then hinges if
-    solve_hinges, `iterations` times), in place on q, qd: (N, 3); step_kernel's algorithm.
-
-    inv_mass: (N,) 1/kg, the gripped particles are pinned here. dist_batches, hinge_batches:
-    colour_batches of the models' colour starts; work: (batched_work_size,) float64 scratch,
-    zeros before its first use. Returns False, touching nothing, if a grip id is out of range.
-    """
-    n = q.shape[0]
+def _constants_hold(made, made_grip, made_rest, made_stiffness, h2, grip_ids, hinge_rest, hinge_stiffness):
+    # Whether the constants in work were made from this h², grip and these hinges.
+    if made[0] != 1.0 or made[1] != h2 or made[2] != grip_ids.shape[0]:
+        return False
     for j in range(grip_ids.shape[0]):
-        if grip_ids[j] < 0 or grip_ids[j] >= n:
+        if made_grip[j] != grip_ids[j]:
             return False
-    h = dt / substeps
-    h2 = h * h
-    decay = math.exp(-drag_rate * h)
+    for k in range(hinge_rest.shape[0]):
+        if made_rest[k] != hinge_rest[k] or made_stiffness[k] != hinge_stiffness[k]:
+            return False
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def _make_constants(w, dc, hc, inv_mass, grip_ids, dist_ids, dist_rest, dist_compliance, dist_batches,
+                    hinge_ids, hinge_rest, hinge_stiffness, hinge_batches, h2):
+    # The inverse masses with the grip pinned, and what stays fixed over a step, laid out
+    # batch by batch (rows past a batch's end stay 0).
+    n = w.shape[0]
     bd = dist_batches.shape[0]
     bh = hinge_batches.shape[0]
-    w, prev, dc, hc, lam_d, lam_h = _work_views(work, n, bd, bh)
-    # Gather and delta rows of their own: as views of work they made the batches 40 % slower.
-    g = np.zeros(G_ROWS * BATCH)
-    dq = np.zeros(DQ_ROWS * BATCH)
     for i in range(n):
         w[i] = inv_mass[i]
     for j in range(grip_ids.shape[0]):
         w[grip_ids[j]] = 0.0
-    # What stays fixed over the step, laid out batch by batch (rows past a batch's end stay 0).
     for b in range(bd):
         off = b * D_ROWS * BATCH
         for k in range(dist_batches[b, 0], dist_batches[b, 1]):
@@ -932,6 +935,49 @@ def batched_step_kernel(
             hc[off + H_ACTIVE * BATCH + j] = 1.0 if st > 0.0 else 0.0  # no stiffness: resists nothing
             for i in range(4):
                 hc[off + (H_W0 + i) * BATCH + j] = w[hinge_ids[k, i]]
+
+
+@numba.njit(cache=True, error_model="numpy", boundscheck=False)
+def batched_step_kernel(
+    q, qd, inv_mass, grip_ids, grip_from, grip_to,
+    dist_ids, dist_rest, dist_compliance, dist_batches,
+    hinge_ids, hinge_rest, hinge_stiffness, hinge_batches, solve_hinges,
+    gravity, drag_rate, dt, substeps, iterations, work,
+):
+    """One time step dt of `substeps` XPBD substeps (compliant distances, then hinges if
+    solve_hinges, `iterations` times), in place on q, qd: (N, 3); step_kernel's algorithm.
+
+    inv_mass: (N,) 1/kg, the gripped particles are pinned here. dist_batches, hinge_batches:
+    colour_batches of the models' colour starts; work: (batched_work_size,) float64 scratch of
+    this model's constraints, zeros before its first use (it keeps the step's constants while
+    the grip, the hinges' rest angles and stiffnesses and h stay the same). Returns False,
+    touching nothing, if a grip id is out of range.
+    """
+    n = q.shape[0]
+    for j in range(grip_ids.shape[0]):
+        if grip_ids[j] < 0 or grip_ids[j] >= n:
+            return False
+    h = dt / substeps
+    h2 = h * h
+    decay = math.exp(-drag_rate * h)
+    bd = dist_batches.shape[0]
+    bh = hinge_batches.shape[0]
+    w, prev, dc, hc, lam_d, lam_h, made, made_grip, made_rest, made_stiffness = _work_views(work, n, bd, bh)
+    # Gather and delta rows of their own: as views of work they made the batches 40 % slower.
+    g = np.zeros(G_ROWS * BATCH)
+    dq = np.zeros(DQ_ROWS * BATCH)
+    # The step's constants are made again only when the grip, a hinge or h changed.
+    if not _constants_hold(made, made_grip, made_rest, made_stiffness, h2, grip_ids, hinge_rest, hinge_stiffness):
+        _make_constants(w, dc, hc, inv_mass, grip_ids, dist_ids, dist_rest, dist_compliance, dist_batches,
+                        hinge_ids, hinge_rest, hinge_stiffness, hinge_batches, h2)
+        made[0] = 1.0
+        made[1] = h2
+        made[2] = grip_ids.shape[0]
+        for j in range(grip_ids.shape[0]):
+            made_grip[j] = grip_ids[j]
+        for k in range(hinge_rest.shape[0]):
+            made_rest[k] = hinge_rest[k]
+            made_stiffness[k] = hinge_stiffness[k]
     for s in range(substeps):
         u = (s + 1.0) / substeps
         for i in range(n):

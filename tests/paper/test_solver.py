@@ -169,7 +169,14 @@ def test_the_batched_kernel_matches_the_scalar_one_with_creases_weak_hinges_and_
             s.hinge_rest_angle[: h // 3] = 0.6  # creased: folded at rest
             s.hinge_stiffness[h // 3: h // 3 + 7] = 0.0  # no stiffness: skipped
         control = moving_grip(model)
-        for _ in range(30):
+        for k in range(30):
+            if k == 12:  # a crease forms mid-run: the kernel's kept constants must follow
+                for s in (fast, slow):
+                    s.hinge_rest_angle[h // 2: h // 2 + 5] += 0.3
+                    s.hinge_stiffness[h // 2: h // 2 + 5] *= 0.1
+            if k == 20:  # half the grip lets go
+                ids = control.particle_ids[: len(control.particle_ids) // 2]
+                control = GripControl(ids, Keyframes(np.zeros(1), model.particle_q_rest[ids][None]))
             step(model, fast, fast, control)
             step(model, slow, slow, control, backend="numba-scalar")
         assert np.max(np.abs(fast.particle_q - model.particle_q_rest)) > 0.01  # it did move
