@@ -11,6 +11,7 @@ alone (the ROS 2 import uses it for recorded frames).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -114,19 +115,20 @@ def hanging_reference(model: SheetModel, grip: OneHandFingers) -> np.ndarray:
     return state.particle_q.copy()
 
 
-def _calibration(scenario: str, model: SheetModel, grip, camera: Camera, layouts) -> Calibration:
-    reference = hanging_reference(model, grip) if scenario == "one-handed" else None
-    return calibrate(model, camera, layouts, reference)
-
-
-def calibration_for(scenario: str, paper: str, orientation: str | None = None) -> Calibration:
-    """The vision calibration a trial of this scenario and paper uses (its camera preset moved
-    out for the paper, its marker layout, one-handed: the hanging sheet as reference)."""
-    config = TrialConfig(scenario=scenario, paper=paper, orientation=orientation)  # type: ignore[arg-type]
+@lru_cache(maxsize=64)
+def calibration_for(scenario: str, paper: str, orientation: str | None = None,
+                    stiffness_factor: float = 1.0) -> Calibration:
+    """The calibration a trial of this scenario and sheet uses: its camera preset moved out
+    for the paper, its marker layout and, one-handed, the sheet hanging in the grip as the
+    reference pose (half a second of simulation: kept, as a rig is calibrated once)."""
+    config = TrialConfig(scenario=scenario, paper=paper, orientation=orientation,  # type: ignore[arg-type]
+                         stiffness_factor=stiffness_factor)
     spec = config.spec()
     model = build_model(spec)
     camera = scaled_camera(scenario, spec)
-    return _calibration(scenario, model, trial_grip(scenario, model), camera, MARKER_PRESETS[scenario])
+    grip = trial_grip(scenario, model)
+    reference = hanging_reference(model, grip) if scenario == "one-handed" else None
+    return calibrate(model, camera, MARKER_PRESETS[scenario], reference)
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,6 +185,6 @@ def describe(config: TrialConfig, program: Program | None = None, joint_names: t
         camera=camera,
         layouts=layouts,
         render_options=RenderOptions(noise_sigma=config.noise_sigma),
-        calibration=_calibration(scenario, model, grip, camera, layouts),
+        calibration=calibration_for(scenario, config.paper, config.orientation, config.stiffness_factor),
         joint_names=joint_names,
     )

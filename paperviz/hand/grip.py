@@ -20,11 +20,42 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from paperviz.errors import InvalidParameter
 from paperviz.hand.grasp import PadSpec, SlipEvent
 from paperviz.paper.model import SheetModel
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _turn_pads(rel, n_left, cl, sl, cr, sr, lx, ly, lz, rx, ry, rz, out):
+    """Rows of rel (P, 3) turned about y by (cos, sin) and moved to (x, y, z): the first n_left
+    by the left pad's, the rest by the right's, into out (P, 3)."""
+    for i in range(rel.shape[0]):
+        c, s, x, y, z = (cl, sl, lx, ly, lz) if i < n_left else (cr, sr, rx, ry, rz)
+        out[i, 0] = c * rel[i, 0] + s * rel[i, 2] + x
+        out[i, 1] = rel[i, 1] + y
+        out[i, 2] = c * rel[i, 2] - s * rel[i, 0] + z
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _span(q, n_left):
+    """Distance (m) between the centres of rows [0, n_left) and [n_left, P) of q (P, 3)."""
+    a = np.zeros(3)
+    b = np.zeros(3)
+    for i in range(q.shape[0]):
+        for d in range(3):
+            if i < n_left:
+                a[d] += q[i, d]
+            else:
+                b[d] += q[i, d]
+    n_right = q.shape[0] - n_left
+    d2 = 0.0
+    for d in range(3):
+        e = b[d] / n_right - a[d] / n_left
+        d2 += e * e
+    return math.sqrt(d2)
 
 
 def _pair(value) -> tuple[float, float]:
@@ -73,7 +104,8 @@ class TwoHandPads:
         # targets() and pull_n() run every millisecond.
         rest = self.model.particle_q_rest[self.ids]
         n = self.n_left
-        object.__setattr__(self, "_rel", (rest[:n] - self.pivots[0], rest[n:] - self.pivots[1]))
+        object.__setattr__(self, "_rel", np.ascontiguousarray(
+            np.concatenate([rest[:n] - self.pivots[0], rest[n:] - self.pivots[1]])))
         object.__setattr__(self, "_rest_span", float(np.linalg.norm(rest[n:].mean(axis=0) - rest[:n].mean(axis=0))))
 
     def targets(self, inward_m, lift_m, tilt_rad) -> np.ndarray:
@@ -81,18 +113,12 @@ class TwoHandPads:
         hand's; the right mirrors it) or a (left, right) pair."""
         inward, lift, tilt = _pair(inward_m), _pair(lift_m), _pair(tilt_rad)
         out = np.empty((len(self.ids), 3))
-        n = self.n_left
         # Each pad turns about y through its pivot: the left one by −tilt, which raises its
         # inner column for a positive tilt; the right one mirrors it.
-        for side, (rel, part, angle, shift) in enumerate((
-            (self._rel[0], out[:n], -tilt[0], inward[0]),
-            (self._rel[1], out[n:], tilt[1], -inward[1]),
-        )):
-            c, s = math.cos(angle), math.sin(angle)
-            piv = self.pivots[side]
-            part[:, 0] = c * rel[:, 0] + s * rel[:, 2] + (piv[0] + shift)
-            part[:, 1] = rel[:, 1] + piv[1]
-            part[:, 2] = c * rel[:, 2] - s * rel[:, 0] + (piv[2] + lift[side])
+        (pl, pr) = self.pivots
+        _turn_pads(self._rel, self.n_left, math.cos(tilt[0]), -math.sin(tilt[0]), math.cos(tilt[1]),
+                   math.sin(tilt[1]), pl[0] + inward[0], pl[1], pl[2] + lift[0], pr[0] - inward[1], pr[1],
+                   pr[2] + lift[1], out)
         return out
 
     def held_positions(self, pose: dict) -> np.ndarray:
@@ -108,9 +134,7 @@ class TwoHandPads:
         """Pull (N) on each pad from overstretching the sheet between them (sponge shear),
         for held particles at held_q (P, 3); 0 while the span is slack or bent: span_pulls
         for these two grips (each pad two faces of shear_stiffness_n_m, the two in series)."""
-        n = self.n_left
-        now = float(np.linalg.norm(held_q[n:].mean(axis=0) - held_q[:n].mean(axis=0)))
-        over = now - self._rest_span
+        over = _span(held_q, self.n_left) - self._rest_span
         return pad.shear_stiffness_n_m * over if over > 0.0 else 0.0
 
 

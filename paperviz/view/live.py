@@ -91,7 +91,7 @@ class LiveRun:
     """One trial for a live page (see the module docstring). trial: a Trial of its own, or a
     TrialConfig to build one."""
 
-    def __init__(self, trial: Trial | TrialConfig, speed: float = 1.0, *, display_hz: float = 30.0,
+    def __init__(self, trial: Trial | TrialConfig, speed: float = 1.0, *, display_hz: float = 40.0,
                  image_hz: float = 20.0, clock: Callable[[], float] = time.monotonic) -> None:
         self.trial = trial if isinstance(trial, Trial) else Trial(trial)
         self.config = self.trial.config

@@ -34,7 +34,8 @@ def _box(width: float, depth: float, thickness: float) -> tuple[np.ndarray, np.n
 
 
 class SceneView:
-    """The 3D scene of one client: build() once per trial, show() every display frame."""
+    """The 3D scene of one client: build() once per trial, show() every display frame (the
+    caller keeps the two from running at once: LiveSession draws under its lock)."""
 
     def __init__(self, scene: viser.SceneApi) -> None:
         self.scene = scene
@@ -53,7 +54,6 @@ class SceneView:
     def build(self, setup: SceneSetup, first: DisplayFrame | None = None) -> None:
         """Lay out the scene of a trial (its sheet, fingers and camera)."""
         self.clear()
-        self.setup = setup
         s = self.scene
         nx, ny = setup.grid
         q = np.zeros((nx * ny, 3), dtype=np.float32)
@@ -83,6 +83,7 @@ class SceneView:
         self._crease_count = 0
         self._slipped: tuple[str, ...] = ()
         self._handles = [*self.bands, self.links, self.pads, self.markers, self.camera, self.camera_label, self.label]
+        self.setup = setup  # last: show() draws only a scene that is all there
         if first is not None:
             self.show(first)
 

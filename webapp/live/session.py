@@ -80,6 +80,9 @@ class LiveSession:
         self.hub = hub
         self.id = client.client_id
         self._lock = threading.RLock()
+        # The owner's worker thread (frames), this tab's GUI threads (watch, reset) and other
+        # tabs' workers (when watching) all draw here: one at a time.
+        self._drawing = threading.RLock()
         self.worker: SimWorker | None = None
         self.run: RunState | None = None
         self.paused = False
@@ -238,7 +241,8 @@ class LiveSession:
         self._release()
         with self._lock:
             self.run = None
-        self.scene.clear()
+        with self._drawing:
+            self.scene.clear()
         empty = PlotHistory(0.0)
         self.bend_plot.data = empty.bend_series()
         self.shape_plot.data = empty.shape_series()
@@ -331,15 +335,16 @@ class LiveSession:
     # ----------------------------------------------------------------------- drawing
 
     def _show_run(self, run: RunState) -> None:
-        self.scene.build(run.setup, run.last)
-        self._next_plot = 0.0
-        if run.last is not None:
-            self._draw(run, run.last)
+        with self._drawing:
+            self.scene.build(run.setup, run.last)
+            self._next_plot = 0.0
+            if run.last is not None:
+                self._draw(run, run.last)
 
     def _draw(self, run: RunState, f: DisplayFrame) -> None:
         if self.closed:
             return
-        with self.client.atomic():
+        with self._drawing, self.client.atomic():
             self.scene.show(f)
             if f.image_jpeg is not None:
                 _set_jpeg(self.image, f.image_jpeg)
@@ -360,7 +365,7 @@ class LiveSession:
         if self.closed:
             return
         r = run.result
-        with self.client.atomic():
+        with self._drawing, self.client.atomic():
             self.bend_plot.data = run.history.bend_series(PLOT_POINTS)
             self.shape_plot.data = run.history.shape_series(PLOT_POINTS)
             self.events_md.content = _events_text(run.events)
