@@ -25,6 +25,14 @@ chunk there makes messages()/at() raise LogError naming the chunk's byte offset 
 range (messages before it have already been yielded); the summary stays as the intact
 summary section says. Text inside the metadata record has no checksum in MCAP: a flipped
 byte there is only caught when it breaks the record's structure or its UTF-8.
+
+Scrubbing: a reader keeps the chunks it has decompressed and checked (their messages,
+parsed), least recently used first out, up to `cache_bytes` of uncompressed chunk data
+(DEFAULT_CACHE_BYTES, 64 MiB; 0 keeps none), so successive seeks near one another reuse
+them instead of reading and decompressing again; every check above is made when a chunk is
+first read. A scanned file's messages are kept the same way when they fit. `chunks_read`
+counts the chunks read from the file (decompressed and checked, or refused as damaged),
+`cache_hits` the chunk reads the cache answered.
 """
 
 from __future__ import annotations
@@ -33,6 +41,8 @@ import heapq
 import json
 import math
 import numbers
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Iterable, Iterator
@@ -44,6 +54,10 @@ from paperviz.errors import InvalidParameter
 from paperviz.log.errors import LogError
 from paperviz.log.records import (HEAD, MAGIC, Damage, Index, Scan, chunk_records, describe, metadata_dict,
                                   parse_record, read_index, read_record, scan_records)
+
+DEFAULT_CACHE_BYTES = 64 << 20  # uncompressed chunk bytes a reader keeps decompressed
+_SCANNED = -1  # the cache's key for a scanned file's messages (chunks are keyed by their offset)
+_RECORD_BYTES = 40  # a message record's bytes besides its data: what a scanned message counts for
 
 
 @dataclass(frozen=True)
@@ -95,13 +109,15 @@ class LogSummary:
 
 @dataclass(frozen=True)
 class LogMessage:
-    """One message: its topic, schema name, log time (integer ns) and encoded bytes."""
+    """One message: its topic, schema name, log time (integer ns) and encoded bytes; path:
+    the file it came from (for error messages; not part of equality)."""
 
     topic: str
     schema: str
     time_ns: int
     raw: bytes = field(repr=False)
     encoding: str = "json"
+    path: str = field(default="", repr=False, compare=False)
 
     @property
     def time_s(self) -> float:
@@ -123,9 +139,20 @@ class LogMessage:
 
 class LogReader:
     """One log file. Cheap to create: nothing but its first bytes is read until asked.
-    Times given to it are seconds of log time (trial time for paperviz logs)."""
+    Times given to it are seconds of log time (trial time for paperviz logs).
 
-    def __init__(self, path: str | Path) -> None:
+    cache_bytes: how many bytes of decompressed chunks to keep for later reads (LRU,
+    counted as the chunks' uncompressed sizes; 0: none), settable later. chunks_read: chunks
+    read from the file so far (a damaged one too); cache_hits: chunk reads answered by the cache. Safe to share
+    between threads."""
+
+    def __init__(self, path: str | Path, cache_bytes: int = DEFAULT_CACHE_BYTES) -> None:
+        self._lock = threading.Lock()
+        self._cache: OrderedDict[int, tuple[int, object]] = OrderedDict()  # key → (bytes, value)
+        self._cache_used = 0
+        self.cache_bytes = cache_bytes
+        self.chunks_read = 0
+        self.cache_hits = 0
         self.path = Path(path)
         try:
             self.size = self.path.stat().st_size
@@ -152,6 +179,60 @@ class LogReader:
             return open(self.path, "rb")
         except OSError as e:
             raise LogError(self.path, f"cannot be read: {e.strerror or e}") from None
+
+    # -- the chunk cache
+
+    @property
+    def cache_bytes(self) -> int:
+        """The most uncompressed chunk bytes kept decompressed (0: none)."""
+        return self._cache_bytes
+
+    @cache_bytes.setter
+    def cache_bytes(self, value: int) -> None:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+            raise InvalidParameter("cache_bytes", value, "a whole number of bytes ≥ 0 (0: keep no chunk)")
+        with self._lock:
+            self._cache_bytes = int(value)
+            self._trim()
+
+    @property
+    def cached_bytes(self) -> int:
+        """The uncompressed bytes of the chunks kept now."""
+        return self._cache_used
+
+    def clear_cache(self) -> None:
+        with self._lock:
+            self._cache.clear()
+            self._cache_used = 0
+
+    def _trim(self) -> None:
+        while self._cache_used > self._cache_bytes:
+            _, (size, _) = self._cache.popitem(last=False)
+            self._cache_used -= size
+
+    def _cached(self, key: int):
+        with self._lock:
+            hit = self._cache.get(key)
+            if hit is None:
+                return None
+            self._cache.move_to_end(key)
+            self.cache_hits += 1
+            return hit[1]
+
+    def _keep(self, key: int, size: int, value) -> None:
+        with self._lock:
+            if size > self._cache_bytes:
+                return
+            old = self._cache.pop(key, None)
+            if old is not None:
+                self._cache_used -= old[0]
+            self._cache[key] = (size, value)
+            self._cache_used += size
+            self._trim()
+
+    def _count(self, chunks: int) -> None:
+        with self._lock:
+            self.chunks_read += chunks
 
     # -- the summary
 
@@ -200,12 +281,22 @@ class LogReader:
         scan = Scan()
         counts: dict[int, int] = {}
         start, end, n, last, ordered = math.inf, -math.inf, 0, -math.inf, True
+        kept: list | None = []  # the messages, for later reads, while they fit in the cache
+        size = 0
         with self._open() as f:
             for channel, m in scan_records(f, self.size, scan):
                 counts[channel.id] = counts.get(channel.id, 0) + 1
                 ordered = ordered and m.log_time >= last
                 last = m.log_time
                 start, end, n = min(start, m.log_time), max(end, m.log_time), n + 1
+                if kept is not None:
+                    size += len(m.data) + _RECORD_BYTES
+                    kept = kept if size <= self._cache_bytes else None
+                    if kept is not None:
+                        kept.append((channel, m))
+        self._count(scan.chunks)
+        if kept is not None and scan.profile is not None:
+            self._keep(_SCANNED, size, (dict(scan.schemas), kept))
         if scan.profile is None:
             raise LogError(self.path, f"is not readable: {scan.damage}",
                            "nothing after the MCAP magic bytes can be read")
@@ -240,11 +331,22 @@ class LogReader:
         return found if self._ordered else iter(sorted(found, key=lambda m: m.time_ns))
 
     def _scanned_messages(self, names: set[str] | None, start: int | None, end: int | None) -> Iterator[LogMessage]:
-        scan = Scan()
-        with self._open() as f:
-            for channel, m in scan_records(f, self.size, scan):
+        path = str(self.path)
+        cached = self._cached(_SCANNED)
+        if cached is not None:
+            schemas, kept = cached
+            for channel, m in kept:
                 if _wanted(channel, m, names, start, end):
-                    yield _message(channel, scan.schemas, m)
+                    yield _message(channel, schemas, m, path)
+            return
+        scan = Scan()
+        try:
+            with self._open() as f:
+                for channel, m in scan_records(f, self.size, scan):
+                    if _wanted(channel, m, names, start, end):
+                        yield _message(channel, scan.schemas, m, path)
+        finally:
+            self._count(scan.chunks)
 
     def _indexed_messages(self, names: set[str] | None, start: int | None, end: int | None) -> Iterator[LogMessage]:
         index = self._index
@@ -253,7 +355,8 @@ class LogReader:
                         key=lambda c: (c.message_start_time, c.chunk_start_offset))
         pending: list[tuple[int, int, int, LogMessage]] = []  # (time, chunk offset, position) orders the merge
         i = 0
-        with self._open() as f:
+        path = str(self.path)
+        with _LazyFile(self) as f:
             while i < len(chunks) or pending:
                 # A chunk not yet read holds nothing earlier than its start: read chunks until
                 # the next one starts after the earliest message waiting.
@@ -263,12 +366,23 @@ class LogReader:
                     for pos, (channel, m) in enumerate(self._chunk_messages(f, c)):
                         if _wanted(channel, m, names, start, end):
                             heapq.heappush(pending, (m.log_time, c.chunk_start_offset, pos,
-                                                     _message(channel, index.schemas, m)))
+                                                     _message(channel, index.schemas, m, path)))
                 if pending:
                     yield heapq.heappop(pending)[3]
 
-    def _chunk_messages(self, f: BinaryIO, c: ChunkIndex) -> list[tuple[Channel, Message]]:
-        """The messages of an indexed chunk, checked against its index; LogError if damaged."""
+    def _chunk_messages(self, files: "_LazyFile", c: ChunkIndex) -> list[tuple[Channel, Message]]:
+        """The messages of an indexed chunk, checked against its index (from the cache when
+        it was read before, else read, checked and kept); LogError if damaged."""
+        at = c.chunk_start_offset
+        cached = self._cached(at)
+        if cached is not None:
+            return cached
+        self._count(1)  # counted when refused as damaged too
+        out = self._read_chunk(files.get(), c)
+        self._keep(at, c.uncompressed_size, out)
+        return out
+
+    def _read_chunk(self, f: BinaryIO, c: ChunkIndex) -> list[tuple[Channel, Message]]:
         index = self._index
         at = c.chunk_start_offset
         try:
@@ -323,7 +437,7 @@ class LogReader:
                   and (not c.message_index_offsets or set(c.message_index_offsets) & set(topic_of))]
         chunks.sort(key=lambda c: (min(c.message_end_time, t_ns), c.chunk_start_offset), reverse=True)
         best: dict[str, tuple[tuple[int, int, int], Channel, Message]] = {}
-        with self._open() as f:
+        with _LazyFile(self) as f:
             for c in chunks:
                 bound = min(c.message_end_time, t_ns)
                 held = {topic_of[cid] for cid in c.message_index_offsets if cid in topic_of} \
@@ -335,7 +449,28 @@ class LogReader:
                         key = (m.log_time, c.chunk_start_offset, pos)
                         if channel.topic not in best or key > best[channel.topic][0]:
                             best[channel.topic] = (key, channel, m)
-        return {t: _message(channel, index.schemas, m) for t, (_, channel, m) in best.items()}
+        path = str(self.path)
+        return {t: _message(channel, index.schemas, m, path) for t, (_, channel, m) in best.items()}
+
+
+class _LazyFile:
+    """The reader's file, opened when a chunk is first read from it (not for cached ones)."""
+
+    def __init__(self, reader: LogReader) -> None:
+        self.reader = reader
+        self.file: BinaryIO | None = None
+
+    def get(self) -> BinaryIO:
+        if self.file is None:
+            self.file = self.reader._open()
+        return self.file
+
+    def __enter__(self) -> "_LazyFile":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.file is not None:
+            self.file.close()
 
 
 def _ns(seconds: float | None, name: str) -> int | None:
@@ -358,10 +493,10 @@ def _may_hold(c: ChunkIndex, ids: set[int] | None, start: int | None, end: int |
     return ids is None or not c.message_index_offsets or bool(ids & set(c.message_index_offsets))
 
 
-def _message(channel: Channel, schemas: dict[int, Schema], m: Message) -> LogMessage:
+def _message(channel: Channel, schemas: dict[int, Schema], m: Message, path: str = "") -> LogMessage:
     schema = schemas.get(channel.schema_id)
     return LogMessage(channel.topic, schema.name if schema is not None else "", int(m.log_time), bytes(m.data),
-                      channel.message_encoding)
+                      channel.message_encoding, path)
 
 
 def read_summary(path: str | Path) -> LogSummary:

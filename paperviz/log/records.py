@@ -250,6 +250,7 @@ class Scan:
     damage: str | None = None
     finished: bool = False  # reached the end of the data section
     good_bytes: int = len(MAGIC)  # where the last record read whole ends
+    chunks: int = 0  # chunks decompressed
 
 
 def scan_records(f: BinaryIO, size: int, scan: Scan) -> Iterator[tuple[Channel, Message]]:
@@ -275,6 +276,8 @@ def scan_records(f: BinaryIO, size: int, scan: Scan) -> Iterator[tuple[Channel, 
                 return
             crc = zlib.crc32(body, zlib.crc32(HEAD.pack(opcode, len(body)), crc))
             found: list[tuple[Channel, Message]] = []
+            if isinstance(record, Chunk):
+                scan.chunks += 1
             for r in chunk_records(record, offset) if isinstance(record, Chunk) else [record]:
                 if isinstance(r, Header):
                     scan.profile = r.profile
