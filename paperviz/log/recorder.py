@@ -6,12 +6,13 @@ At lower rates (RecordOptions): the sheet state and the joints (state_hz), the c
 image, stored smaller than the vision ran at, with its dot and spline annotations in the
 stored image's pixels, and the poses (`/tf`) with it (image_fps). As they happen: the
 frames' events (phase switches, trigger firings, shape changes, creases, slips). At the end:
-the outcome. The rates and the image size are in the metadata.
+the outcome, as a message and as the `paperviz.outcome` metadata record. The rates and the image size are in the metadata.
 """
 
 from __future__ import annotations
 
 import base64
+import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from paperviz.errors import InvalidParameter
 from paperviz.hand.finger import Pose
 from paperviz.log.messages import vision_edges
 from paperviz.log.schema import LOG_LEVELS, seconds_to_ns, time_of
-from paperviz.log.writer import LogWriter
+from paperviz.log.writer import OUTCOME_METADATA_NAME, LogWriter
 from paperviz.rotation import quaternion
 from paperviz.vision.curvature import sample_spline
 from paperviz.vision.render import FrameRenderer
@@ -225,10 +226,13 @@ class TrialRecorder:
         ns = seconds_to_ns(result.sim_s)
         self._log(ns, "info" if result.success else "error",
                   "success" if result.success else f"failure: {result.failure}", "outcome")
-        self.writer.write("/trial/outcome", ns, {k: d[k] for k in ("success", "failure", "shape_sequence",
-                                                                   "trigger_times", "crease", "slip")}
-                          | {"sim_s": d["timings"]["sim_s"], "frames": d["timings"]["frames"], "switches": d["switches"],
-                             "creases": d["creases"]})  # no wall-clock figures: a log is deterministic
+        outcome = {k: d[k] for k in ("success", "failure", "shape_sequence", "trigger_times", "crease", "slip")} \
+            | {"sim_s": d["timings"]["sim_s"], "frames": d["timings"]["frames"], "switches": d["switches"],
+               "creases": d["creases"]}  # no wall-clock figures: a log is deterministic
+        self.writer.write("/trial/outcome", ns, outcome)
+        # The same fields as metadata (each value its JSON), which the summary section indexes:
+        # listing hundreds of logs reads no chunk (paperviz.log.sessions).
+        self.writer.add_metadata(OUTCOME_METADATA_NAME, {k: json.dumps(v) for k, v in outcome.items()})
         return self.writer.close()
 
     def abandon(self) -> None:

@@ -20,6 +20,7 @@ from paperviz.log.errors import LogError
 from paperviz.log.schema import FORMAT_VERSION, METADATA_NAME, PROFILE, TOPICS, Topic
 
 CHUNK_BYTES = 1 << 20  # 1 MiB of messages per chunk: a seek decompresses at most this much
+OUTCOME_METADATA_NAME = "paperviz.outcome"  # the outcome again, as metadata: a listing reads it without a chunk
 PARTIAL_SUFFIX = ".partial"
 SOURCES = ("simulator", "hardware")
 
@@ -74,8 +75,9 @@ class LogWriter:
         self.messages = 0
         self.last_ns = 0
         record = {"format_version": FORMAT_VERSION, "software_version": __version__, "source": source}
-        record.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()})
+        record.update(_strings(metadata))
         self._writer.add_metadata(METADATA_NAME, record)
+        self._records = {METADATA_NAME}
         self.closed = False
 
     def _channel(self, topic: str) -> int:
@@ -108,6 +110,18 @@ class LogWriter:
         self.bytes_in += len(data)
         self.messages += 1
         self.last_ns = max(self.last_ns, time_ns)
+
+    def add_metadata(self, name: str, values: Mapping[str, object]) -> None:
+        """Another metadata record (values as for the trial record: strings kept, the rest
+        JSON), e.g. the outcome at the end (OUTCOME_METADATA_NAME). The summary section
+        indexes every record, so a reader finds it without reading a chunk. One record per
+        name; the trial record's name is taken."""
+        if self.closed:
+            raise LogError(self.path, "is already closed")
+        if not isinstance(name, str) or not name or name in self._records:
+            raise InvalidParameter("name", name, "a metadata record name not yet used in this log")
+        self._records.add(name)
+        self._writer.add_metadata(name, _strings(values))
 
     def close(self) -> Path:
         """Finish the file (summary, indexes) and move it to its final name."""
@@ -142,3 +156,8 @@ class LogWriter:
             self.close()
         else:
             self.abandon()
+
+
+def _strings(values: Mapping[str, object]) -> dict[str, str]:
+    """MCAP metadata values are strings: strings as they are, everything else as JSON."""
+    return {str(k): v if isinstance(v, str) else json.dumps(v) for k, v in values.items()}

@@ -242,7 +242,9 @@ def test_a_process_killed_mid_trial_leaves_a_file_read_up_to_its_last_complete_c
     assert s.recovered and not s.indexed
     assert 0 < s.messages < len(full) and s.end_ns <= 2_000_000_000  # killed at frame 1000, 2.0 s in
     assert f"recovered {s.messages} messages up to the last complete chunk" in s.note
-    assert s.metadata == LogReader(path).summary().metadata  # what the trial was is known
+    finished = LogReader(path).summary().metadata
+    trial = {k: v for k, v in finished.items() if not k.startswith("paperviz.outcome.")}
+    assert s.metadata == trial  # what the trial was is known (its outcome, written at the end, is not)
     recovered = as_tuples(LogReader(partial).messages())
     assert len(recovered) == s.messages
     assert recovered == full[: len(recovered)]  # byte for byte what the finished recording holds

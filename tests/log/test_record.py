@@ -191,3 +191,39 @@ def test_an_open_loop_recording_still_stores_camera_images(tmp_path):
     assert s.topic("/camera/annotations") is None  # no vision ran: nothing to annotate
     curv = next(iter(LogReader(path).messages("/vision/curvature", start_s=1.0))).data
     assert curv["edges"] == [] and "alpha" in curv["true_bend"]
+
+
+def test_the_outcome_is_also_a_metadata_record_the_summary_finds_without_a_chunk(recorded, monkeypatch):
+    import paperviz.log.records as records_module
+
+    path, _, result = recorded
+    (message,) = [m.data for m in LogReader(path).messages("/trial/outcome")]
+
+    def never(*args, **kwargs):
+        raise AssertionError("a chunk was decompressed")
+
+    monkeypatch.setattr(records_module, "decompress_chunk", never)
+    meta = LogReader(path).summary().metadata
+    record = {k.removeprefix("paperviz.outcome."): json.loads(v) for k, v in meta.items()
+              if k.startswith("paperviz.outcome.")}
+    assert record == message  # field for field, each value its JSON
+    assert record["success"] is result.success and record["shape_sequence"] == result.shape_sequence
+
+
+def test_the_writer_adds_metadata_records_once_per_name(tmp_path):
+    from mcap.reader import make_reader
+
+    path = tmp_path / "meta.mcap"
+    with LogWriter(path, {"seed": 1}) as w:
+        w.add_metadata("paperviz.outcome", {"success": "true", "frames": 3})
+        for name in ("paperviz.outcome", "paperviz.trial", "", None):
+            with pytest.raises(InvalidParameter, match="name"):
+                w.add_metadata(name, {})
+    with pytest.raises(Exception, match="closed"):
+        w.add_metadata("later", {})
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        indexed = [m.name for m in reader.get_summary().metadata_indexes]
+        records = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert indexed == ["paperviz.trial", "paperviz.outcome"]
+    assert records["paperviz.outcome"] == {"success": "true", "frames": "3"}  # strings kept, the rest JSON
