@@ -67,3 +67,23 @@ def test_open_loop_session_switched_at_the_fixed_time():
     triggers = [m.data for m in reader.messages("/trial/trigger")]
     assert [(t["phase"], t["reason"]) for t in triggers] == [("swing-down", "open-loop")]
     assert json.loads(reader.summary().metadata["config"])["orientation"] == "short"
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_session_summary_lists_it_from_the_metadata_alone(name, monkeypatch):
+    import paperviz.log.records as records_module
+    from paperviz.log.sessions import summarize
+
+    def never(*args, **kwargs):
+        raise AssertionError("a chunk was decompressed")
+
+    monkeypatch.setattr(records_module, "decompress_chunk", never)
+    scenario, trigger, paper, success, tail = EXPECTED[name]
+    s = summarize(SESSIONS / name)
+    assert (s.operation, s.trigger, s.paper, s.source, s.synthetic) == (scenario, trigger, paper, "simulator", False)
+    assert s.success is success and s.outcome_from == "metadata"
+    assert s.failure == (None if success else "wrong-final-shape")
+    if tail:
+        assert list(s.shape_sequence[-len(tail):]) == tail
+    assert s.indexed and not s.recovered and 2.0 < s.duration_s < 3.0
+    assert s.label.startswith(f"{scenario} {paper} {trigger} · {'success' if success else 'failure'}")
