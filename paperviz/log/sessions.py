@@ -21,6 +21,7 @@ from paperviz.log.writer import OUTCOME_METADATA_NAME
 
 OUTCOME_TOPIC = "/trial/outcome"
 TRUE_WORDS = ("true", "1", "yes")
+LABEL_RECORDS = ("paperviz.synthetic", "paperviz.setup")  # a bag's own description (tools/make_robot_bag.py)
 # What a listing calls a topic, in the order the label names them.
 TOPIC_WORDS = {"/camera/image": "images", "/hand/joints": "joints", "/vision/curvature": "curvature",
                "/sheet/state": "sheet", "/tf": "poses", "/events": "events"}
@@ -91,15 +92,17 @@ def summarize(path: str | Path, reader: LogReader | None = None) -> SessionSumma
     meta = s.metadata
     problems: list[str] = []
     result, outcome_from = _outcome(reader, s, problems)
-    config = _json(meta.get("config"), dict) or {}
-    vision = _json(meta.get("vision"), dict) or {}  # a converted bag's calibration
+    label = _bag_label(meta)  # what a bag made from a simulation says about itself
+    # Where each fact may be: the trial record, its config, a converted bag's calibration,
+    # the bag's label and the config of the trial it was made from.
+    sources = [meta, _json(meta.get("config"), dict) or {}, _json(meta.get("vision"), dict) or {}, label,
+               _json(label.get("from"), dict) or {}]
 
     def text(key: str) -> str | None:
-        value = meta.get(key, config.get(key, vision.get(key)))
+        value = next((d[key] for d in sources if key in d), None)
         return value if isinstance(value, str) and value else None
 
-    seed = _json(meta.get("seed"), int)
-    seed = seed if seed is not None else config.get("seed") if isinstance(config.get("seed"), int) else None
+    seed = next((v for v in (_integer(d.get("seed")) for d in sources) if v is not None), None)
     source = text("source") or ("hardware" if s.profile == "ros2" else None)
     summary = SessionSummary(
         path=str(reader.path), name=_stem(reader.path), source=source, synthetic=_synthetic(meta),
@@ -142,6 +145,26 @@ def _json(value: str | None, kind: type):
     except (ValueError, RecursionError):
         return None
     return parsed if isinstance(parsed, kind) and not (kind is int and isinstance(parsed, bool)) else None
+
+
+def _integer(value) -> int | None:
+    if isinstance(value, str):
+        value = _json(value, int)
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
+
+
+def _bag_label(meta: dict[str, str]) -> dict:
+    """A converted log's `bag_label` (JSON), or a raw bag's own paperviz.synthetic /
+    paperviz.setup record; {} without one."""
+    label = _json(meta.get("bag_label"), dict)
+    if label is not None:
+        return label
+    for name in LABEL_RECORDS:
+        prefix = name + "."
+        found = {k[len(prefix):]: v for k, v in meta.items() if k.startswith(prefix)}
+        if found:
+            return found
+    return {}
 
 
 def _synthetic(meta: dict[str, str]) -> bool:

@@ -198,3 +198,33 @@ def test_many_copies_list_from_their_summaries_alone(tmp_path, no_chunk):
     summaries = [summarize(p) for p in sorted(tmp_path.glob("*.mcap"))]
     assert [s.name for s in summaries] == [f"{i:03d}" for i in range(30)]
     assert {s.label for s in summaries} == {summarize(SAMPLE).label}
+
+
+SIM_CONFIG = json.dumps({"scenario": "one-handed", "trigger": "vision", "paper": "A4", "seed": 3})
+LABEL = {"synthetic": "true", "made_by": "tools/make_robot_bag.py", "scenario": "one-handed", "paper": "A4",
+         "from": SIM_CONFIG}
+
+
+def test_a_converted_synthetic_bag_tells_the_trial_it_was_made_from(tmp_path):
+    path = tmp_path / "converted.mcap"
+    with LogWriter(path, {"bag": "robot.mcap", "synthetic": "true", "bag_label": {"name": "paperviz.synthetic", **LABEL}},
+                   source="hardware") as w:
+        w.write("/hand/joints", 0, {"joints": [{"name": "arm", "position": 0.0}]})
+    s = summarize(path)
+    assert (s.source, s.synthetic, s.operation, s.paper, s.trigger, s.seed) == \
+        ("hardware", True, "one-handed", "A4", "vision", 3)
+    assert s.label == "synthetic robot log (one-handed A4) · 0.00 s · joints"
+
+
+def test_a_raw_synthetic_bag_says_so_from_its_own_metadata_record(tmp_path, msg_definitions):
+    from mcap_ros2.writer import Writer as Ros2Writer
+
+    path = tmp_path / "raw.mcap"
+    with open(path, "wb") as f:
+        w = Ros2Writer(f)
+        schema = w.register_msgdef("std_msgs/msg/String", msg_definitions["std_msgs/msg/String"])
+        w.write_message("/chatter", schema, {"data": "hi"}, log_time=T0)
+        w.add_metadata("paperviz.synthetic", LABEL)
+        w.finish()
+    s = summarize(path)
+    assert (s.profile, s.source, s.synthetic, s.operation, s.seed) == ("ros2", "hardware", True, "one-handed", 3)
