@@ -13,9 +13,17 @@ end. MB here always means 10^6 bytes of the output file on disk.
   page cache: "cold" means a fresh reader, not a cold disk).
 - seek: `LogReader(p).at(t)` for every topic at 20 random times (fixed seed), a new reader
   each time as when a replay opens a file at a time, best of 3 per time (the worst single
-  attempt is reported too); also with one reader kept open (a user dragging the slider).
+  attempt is reported too); also with one reader kept open and its chunk cache off (as
+  these figures were before the cache, so they stay comparable).
   Baseline, same run: a linear scan from the start of the file to the same time (no
   index), for a few of those times.
+- scrub: one reader kept open (its chunk cache at the default 64 MiB), `at(t)` for every
+  topic at successive times 20 ms apart (a slider dragged through the trial: 100 seeks
+  from each of 5 random starts, the first seek of each run, which finds the cache cold, not
+  counted); the same seeks with the cache off (`cache_bytes=0`) for comparison.
+- list: `summarize()` of 200 copies of the recorded trial (a new reader each, as a listing
+  of hundreds of files does), median of 5 passes; the same for 200 copies written without
+  the `paperviz.outcome` record (older logs: the outcome message is read, one chunk).
 - record_slowdown: wall time of Trial.run() with recording on over off, runs alternating
   (off, on, off, on, …), medians; "on" includes the recorder's close(). Also given: best
   against best, the CPU-time ratio, and the ratio counting the trial's setup.
@@ -41,6 +49,7 @@ from mcap.reader import NonSeekingReader
 
 from paperviz.log.reader import LogReader
 from paperviz.log.recorder import RecordOptions
+from paperviz.log.sessions import summarize
 from paperviz.log.schema import time_of
 from paperviz.log.writer import CHUNK_BYTES, LogWriter
 from paperviz.trial import Trial, TrialConfig
@@ -53,6 +62,12 @@ SEEK_TIMES = 20
 SEEK_SEED = 0
 SEEK_REPEATS = 3
 SUMMARY_REPEATS = 7
+SCRUB_STEP_S = 0.02
+SCRUB_SEEKS = 100
+SCRUB_RUNS = 5
+LIST_FILES = 200
+LIST_REPEATS = 5
+TARGET_LIST_MS = 500.0
 CONFIG = TrialConfig("one-handed", "vision", "A4", seed=0)
 BASELINE_NOTE = "linear scan from the start of the file to the same time (mcap NonSeekingReader, no index)"
 
@@ -86,7 +101,8 @@ def build_log(template: Path, path: Path, raw_path: Path, target_mb: float) -> d
     outcome = next((m for m in messages if m[0] == "/trial/outcome"), None)
     messages = [m for m in messages if m[0] != "/trial/outcome"]
     period_ns = summary.end_ns + int(round(1e9 / CONFIG.fps))
-    metadata = {k: v for k, v in summary.metadata.items() if k not in ("format_version", "software_version", "source")}
+    metadata = {k: v for k, v in summary.metadata.items()
+                if k not in ("format_version", "software_version", "source") and not k.startswith("paperviz.outcome.")}
     metadata["note"] = "bench/log.py: one trial replayed back to back"
     writer, raw = LogWriter(path, metadata), LogWriter(raw_path, metadata)
     write_s = raw_s = 0.0
@@ -132,6 +148,70 @@ def linear_scan(path: Path, time_ns: int) -> dict[str, int]:
     return latest
 
 
+def without_outcome_record(src: Path, dst: Path) -> None:
+    """src as written before the paperviz.outcome record existed (every other record kept)."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    with open(src, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        metadata = [m for m in reader.iter_metadata() if m.name != "paperviz.outcome"]
+        messages = [(c, m) for _, c, m in reader.iter_messages(log_time_order=False)]
+    with open(dst, "wb") as out:
+        w = Writer(out, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+        w.start()
+        for md in metadata:
+            w.add_metadata(md.name, md.metadata)
+        ids = {}
+        for cid, c in sorted(summary.channels.items()):
+            sch = summary.schemas[c.schema_id]
+            ids[cid] = w.register_channel(c.topic, c.message_encoding, w.register_schema(sch.name, sch.encoding, sch.data))
+        for c, m in messages:
+            w.add_message(ids[c.id], m.log_time, m.data, m.publish_time, m.sequence)
+        w.finish()
+
+
+def time_listing(template: Path, folder: Path) -> dict:
+    """Seconds to summarize LIST_FILES copies of template, with and without the outcome record."""
+    out = {}
+    old = folder / "old-format.mcap"
+    without_outcome_record(template, old)
+    for label, source in (("record", template), ("fallback", old)):
+        sub = folder / f"list-{label}"
+        sub.mkdir()
+        paths = [sub / f"{i:03d}.mcap" for i in range(LIST_FILES)]
+        for p in paths:
+            p.write_bytes(source.read_bytes())
+        runs = []
+        for _ in range(LIST_REPEATS):
+            t0 = time.perf_counter()
+            listed = [summarize(p) for p in paths]
+            runs.append(time.perf_counter() - t0)
+        assert all(s.outcome_from == ("metadata" if label == "record" else "message") for s in listed)
+        out[label] = runs
+    return out
+
+
+def time_scrub(path: Path, start_ns: int, end_ns: int, cache: bool) -> tuple[list[float], int]:
+    """Per-seek seconds of successive at() 20 ms apart (see the module docstring), and the
+    chunks read by the timed seeks."""
+    reader = LogReader(path) if cache else LogReader(path, cache_bytes=0)
+    reader.summary()
+    rng = np.random.default_rng(SEEK_SEED + 1)
+    span = SCRUB_STEP_S * SCRUB_SEEKS
+    seeks, chunks = [], 0
+    for start in rng.uniform(start_ns / 1e9, end_ns / 1e9 - span, SCRUB_RUNS):
+        reader.at(float(start))  # the click on the slider: the cache is cold here
+        before = reader.chunks_read
+        for k in range(1, SCRUB_SEEKS + 1):
+            t0 = time.perf_counter()
+            reader.at(float(start + k * SCRUB_STEP_S))
+            seeks.append(time.perf_counter() - t0)
+        chunks += reader.chunks_read - before
+    return seeks, chunks
+
+
 def ms(seconds: float) -> float:
     return round(seconds * 1e3, 2)
 
@@ -168,6 +248,9 @@ def main() -> None:
         template = folder / "template.mcap"
         Trial(CONFIG).run(record=template, record_options=RecordOptions())
 
+        progress(f"listing: summaries of {LIST_FILES} copies of the trial's log …")
+        listing = time_listing(template, folder)
+
         progress(f"record slowdown: {args.repeats} trials off and on, alternating …")
         trials = time_trials(args.repeats, folder)
 
@@ -189,7 +272,7 @@ def main() -> None:
         # taking the core for a moment does not count as a slow seek; rounds go through all
         # 20 times in turn. The worst single attempt is reported too.
         attempts, warm, found = [], [], []
-        kept = LogReader(path)
+        kept = LogReader(path, cache_bytes=0)  # the file kept open, no chunk kept: the cache is the scrub figures'
         kept.summary()
         for _ in range(SEEK_REPEATS):
             cold_round, warm_round = [], []
@@ -214,6 +297,9 @@ def main() -> None:
             scan_s.append(time.perf_counter() - t0)
             same = LogReader(path).at(float(t))
             assert {k: m.time_ns for k, m in same.items()} == latest, "seek and scan disagree"
+        progress("scrubbing 20 ms apart, with the cache and without …")
+        scrub_s, scrub_chunks = time_scrub(path, summary.start_ns, summary.end_ns, cache=True)
+        scrub_cold_s, scrub_cold_chunks = time_scrub(path, summary.start_ns, summary.end_ns, cache=False)
         file_mb = built["size"] / MB
 
     off, on = statistics.median(trials["off_s"]), statistics.median(trials["on_s"])
@@ -243,6 +329,19 @@ def main() -> None:
         "baseline_scan_ms_max": ms(max(scan_s)),
         "baseline_seek_ms": ms(statistics.median(seek_s[: args.scans])),
         "baseline": BASELINE_NOTE,
+        "scrub_ms_median": ms(statistics.median(scrub_s)),
+        "scrub_ms_max": ms(max(scrub_s)),
+        "scrub_ms_p95": ms(float(np.percentile(scrub_s, 95))),
+        "scrub_chunks_per_seek": round(scrub_chunks / len(scrub_s), 3),
+        "scrub_nocache_ms_median": ms(statistics.median(scrub_cold_s)),
+        "scrub_nocache_ms_max": ms(max(scrub_cold_s)),
+        "scrub_nocache_chunks_per_seek": round(scrub_cold_chunks / len(scrub_cold_s), 3),
+        "scrub_seeks": len(scrub_s),
+        "scrub_step_s": SCRUB_STEP_S,
+        "list_ms": ms(statistics.median(listing["record"])),
+        "list_ms_max": ms(max(listing["record"])),
+        "list_fallback_ms": ms(statistics.median(listing["fallback"])),
+        "list_files": LIST_FILES,
         "trial": f"{CONFIG.scenario} {CONFIG.paper} {CONFIG.trigger}, seed {CONFIG.seed}",
         "trial_off_s": round(off, 3),
         "trial_on_s": round(on, 3),
@@ -253,7 +352,8 @@ def main() -> None:
         "record_slowdown_with_setup": round(statistics.median(trials["on_with_setup_s"])
                                             / statistics.median(trials["off_with_setup_s"]), 3),
         "mb": "10^6 bytes of the output file",
-        "targets": {"summary_ms": TARGET_SUMMARY_MS, "seek_ms": TARGET_SEEK_MS, "record_slowdown": TARGET_SLOWDOWN},
+        "targets": {"summary_ms": TARGET_SUMMARY_MS, "seek_ms": TARGET_SEEK_MS, "record_slowdown": TARGET_SLOWDOWN,
+                    "list_ms": TARGET_LIST_MS},
     }
 
     def mark(ok: bool) -> str:
@@ -272,8 +372,16 @@ def main() -> None:
           f"{out['seek_ms_max']:.1f} max over {SEEK_TIMES} times, {out['seek_topics']} topics  "
           f"(target < {TARGET_SEEK_MS:.0f} ms) {mark(out['seek_ms_max'] < TARGET_SEEK_MS)}; "
           f"best of {SEEK_REPEATS} per time, worst single attempt {out['seek_ms_worst_attempt']:.1f} ms")
-    print(f"  seek, one reader kept open                  : {out['seek_warm_ms_median']:7.1f} ms median, "
+    print(f"  seek, one reader kept open, no cache        : {out['seek_warm_ms_median']:7.1f} ms median, "
           f"{out['seek_warm_ms_max']:.1f} max")
+    print(f"  scrub, 20 ms steps, chunk cache             : {out['scrub_ms_median']:7.2f} ms median, "
+          f"{out['scrub_ms_p95']:.2f} p95, {out['scrub_ms_max']:.1f} max over {out['scrub_seeks']} seeks "
+          f"({out['scrub_chunks_per_seek']:.2f} chunks read a seek)")
+    print(f"  scrub, 20 ms steps, no cache                : {out['scrub_nocache_ms_median']:7.2f} ms median, "
+          f"{out['scrub_nocache_ms_max']:.1f} max ({out['scrub_nocache_chunks_per_seek']:.2f} chunks read a seek)")
+    print(f"  list: summarize() {LIST_FILES} trial logs            : {out['list_ms']:7.1f} ms  "
+          f"(target < {TARGET_LIST_MS:.0f} ms) {mark(out['list_ms'] < TARGET_LIST_MS)}; "
+          f"{out['list_fallback_ms']:.1f} ms without the outcome record (older logs)")
     print(f"  baseline: linear scan to the same time      : {out['baseline_scan_ms']:7.1f} ms median, "
           f"{out['baseline_scan_ms_max']:.1f} max over {args.scans} times (seek: {out['baseline_seek_ms']:.1f} ms)")
     print(f"  trial {out['trial']}: {off:.2f} s off, {on:.2f} s recording ({out['trial_file_mb']:.2f} MB), "
