@@ -256,7 +256,8 @@ def _joint_records(t: np.ndarray, q: np.ndarray, qd: np.ndarray, tau: np.ndarray
         return np.rint(out / step) * step
 
     pos, vel, eff = sampled(q, lsb), sampled(qd, r.velocity_lsb), sampled(tau, r.effort_lsb)
-    stamps = TRIAL_START_NS + ticks * period_ns + np.rint(rng.normal(0.0, r.servo_jitter_s, len(ticks)) * 1e9).astype(np.int64)
+    jitter = np.rint(rng.normal(0.0, r.servo_jitter_s, len(ticks)) * 1e9).astype(np.int64)
+    stamps = TRIAL_START_NS + ticks * period_ns + jitter
     publish = stamps + _latency_ns(rng, (0.3 * r.joint_latency_s[0], 0.0), len(ticks))
     logs = _monotonic(stamps + _latency_ns(rng, r.joint_latency_s, len(ticks)))
     records = []

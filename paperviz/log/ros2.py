@@ -7,11 +7,21 @@ decodes every message and names the first topic that cannot be decoded, and why.
 `sensor_msgs/msg/CompressedImage` and `sensor_msgs/msg/Image` → `/camera/image` (jpeg or
 png). A ROS bag carries no paperviz curvature, so when it has frames and the import is
 given a calibration (`VisionSetup`: scenario and paper, calibrated as a trial would), the
-vision pipeline runs over the frames and adds `/vision/curvature`.
+vision pipeline runs over the frames and adds `/vision/curvature`. A camera may start with
+the sheet anywhere in view, or lose the dots in a fast move: a frame without every dot is
+searched whole for them (the tracker's `acquire`) and tracking restarts from the dots found.
 
-Times: a paperviz log's time is integer ns from the bag's first message (its log time);
-each message's `timestamp` field keeps the sensor's own clock (the ROS header stamp, or
-the bag's log time when the stamp is zero).
+`convert_for_replay` is the same import with nothing to choose, for a server handed a raw
+upload: it finds the topics, takes the calibration (and the time origin and joint names)
+from the bag's own `paperviz.synthetic` or `paperviz.setup` metadata when there is one,
+keeps the header stamps as the clock when they agree with the log times, and carries a
+synthetic label into the log.
+
+Times: a paperviz log's time is integer ns from an origin: by default the bag's first
+message (its log time), with each message at its log time; `ImportOptions.clock="stamp"`
+places each message at its header stamp instead and `start_ns` sets the origin. Each
+message's `timestamp` field keeps the sensor's own clock (the ROS header stamp, or the
+bag's log time when the stamp is zero).
 """
 
 from __future__ import annotations
@@ -19,9 +29,10 @@ from __future__ import annotations
 import base64
 import contextlib
 import io
+import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -39,6 +50,7 @@ from paperviz.log.writer import LogWriter, partial_path
 from paperviz.paper.spec import PRESETS
 from paperviz.trial_setup import calibration_for
 from paperviz.vision.pipeline import Calibration, VisionPipeline, VisionResult
+from paperviz.vision.tracker import TrackerSettings, acquire
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ROS2_PROFILE = "ros2"
@@ -53,6 +65,12 @@ IMAGE_TYPES = (COMPRESSED_IMAGE, IMAGE)
 JOINTS_OUT = "/hand/joints"
 IMAGE_OUT = "/camera/image"
 CURVATURE_OUT = "/vision/curvature"
+
+CLOCKS = ("log", "stamp")  # a message's time in the log: its bag log time, or its header stamp
+# Bag metadata records that describe the recording (the synthetic label, or a rig's own setup).
+LABEL_NAMES = ("paperviz.synthetic", "paperviz.setup")
+STAMPS_AGREE_NS = 1_000_000_000  # header stamps within 1 s of the log times are on the same clock
+ACQUIRE_EVERY = 10  # frames between whole-frame searches for dots that stay lost (~3 ms each)
 
 # sensor_msgs/Image encodings read here: (sample type, channels, conversion to OpenCV's order).
 RAW_ENCODINGS: dict[str, tuple[type, int, int | None]] = {
@@ -224,6 +242,16 @@ class _Bag:
             return f"the ROS 2 decoder does not accept its type {schema.name!r}"
         self._decoders[channel.id] = decoder
         return None
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """The bag's MCAP metadata records: name → {key: value} (records of one name merged)."""
+        out: dict[str, dict[str, str]] = {}
+        try:
+            for record in self._reader.iter_metadata():
+                out.setdefault(record.name, {}).update(record.metadata)
+        except Exception as e:  # a damaged metadata record or index
+            raise _damaged(self.path, e) from None
+        return out
 
     def messages(self) -> Iterator[tuple[Channel, Message]]:
         """Every (channel, message) of the bag in log-time order, undecoded."""
@@ -456,6 +484,14 @@ class ImportOptions:
         calibration directly. Without either, no curvature is added (the report says why).
     skip_undecodable: import the mapped topics even when other topics cannot be decoded
         (by default any undecodable topic with messages stops the import).
+    clock: "log" places each message at its bag log time (when the recorder received it);
+        "stamp" at its header stamp (when the sensor took it; the log time when the stamp
+        is zero), so a frame lands where it was exposed, not where it arrived.
+    start_ns: the instant on that clock (ns, ROS time) that becomes t = 0 in the log; None:
+        the bag's first message (its log time; with "stamp", the earliest first stamp of
+        the imported topics). A message before it is an error.
+    joint_names: (bag name, log name) pairs renaming joints (a driver's names → paperviz's);
+        joints not named keep their bag name.
     """
 
     joints_topic: str | None = None
@@ -463,6 +499,9 @@ class ImportOptions:
     vision: VisionSetup | None = None
     calibration: Calibration | None = None
     skip_undecodable: bool = False
+    clock: str = "log"
+    start_ns: int | None = None
+    joint_names: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         if self.vision is not None and self.calibration is not None:
@@ -471,16 +510,29 @@ class ImportOptions:
             value = getattr(self, name)
             if value is not None and (not isinstance(value, str) or not value):
                 raise InvalidParameter(name, value, "a topic name of the bag, or None to find it by type")
+        if self.clock not in CLOCKS:
+            raise InvalidParameter("clock", self.clock, "'log' (bag log times) or 'stamp' (header stamps)")
+        if self.start_ns is not None and (isinstance(self.start_ns, bool) or not isinstance(self.start_ns, int)
+                                          or self.start_ns < 0):
+            raise InvalidParameter("start_ns", self.start_ns, "integer ns ≥ 0 on the chosen clock, or None")
+        if not all(isinstance(p, tuple) and len(p) == 2 and all(isinstance(n, str) for n in p)
+                   for p in self.joint_names):
+            raise InvalidParameter("joint_names", self.joint_names, "(bag name, log name) pairs of strings")
 
 
 @dataclass(frozen=True)
 class ImportReport:
-    """What import_bag did.
+    """What import_bag (or convert_for_replay) did.
 
     topics: every topic of the bag; mapping: paperviz topic → bag topic imported;
     counts: messages written per paperviz topic; skipped: bag topics not imported;
-    duration_ns: from the first to the last message of the bag;
-    curvature: "added", "no-frames" (nothing to run vision on) or "no-calibration".
+    duration_ns: from the first to the last message of the bag (log times);
+    curvature: "added", "no-frames" (nothing to run vision on) or "no-calibration";
+    clock, start_ns: the log's time base ("log" or "stamp") and the bag instant (ns) that
+    is its t = 0; acquired_frames: frames (0-based among the images) where the dots were
+    found by searching the whole frame (the sheet away from its calibrated pose, or dots
+    the tracker had lost); vision: the calibration used, if any; synthetic: the bag
+    says it was made from a simulation; notes: what a person should know, one sentence each.
     """
 
     bag: Path
@@ -492,6 +544,12 @@ class ImportReport:
     duration_ns: int
     curvature: str
     frames_tracked: int = 0  # frames in which every marker was found
+    clock: str = "log"
+    start_ns: int = 0
+    acquired_frames: tuple[int, ...] = ()
+    vision: VisionSetup | None = None
+    synthetic: bool = False
+    notes: tuple[str, ...] = ()
 
     @property
     def curvature_note(self) -> str:
@@ -505,18 +563,34 @@ class ImportReport:
     def to_dict(self) -> dict:
         return {"bag": str(self.bag), "out": str(self.out), "topics": [t.to_dict() for t in self.topics],
                 "mapping": self.mapping, "counts": self.counts, "skipped": list(self.skipped),
-                "duration_ns": self.duration_ns, "curvature": self.curvature, "frames_tracked": self.frames_tracked}
+                "duration_ns": self.duration_ns, "curvature": self.curvature, "frames_tracked": self.frames_tracked,
+                "clock": self.clock, "start_ns": self.start_ns, "acquired_frames": list(self.acquired_frames),
+                "vision": None if self.vision is None else {"scenario": self.vision.scenario,
+                                                            "paper": self.vision.paper},
+                "synthetic": self.synthetic, "notes": list(self.notes)}
+
+
+class NothingToImport(BagImportError):
+    """A bag without a joint-state or camera topic: what it holds, and how a bag that has
+    them converts by hand."""
+
+    def __init__(self, path: str | Path, cause: str, hint: str) -> None:
+        self.topic = ""
+        self.cause = cause
+        LogError.__init__(self, path, cause, hint)
 
 
 @dataclass
 class _Plan:
-    """The resolved import: which bag topic goes where, and the pipeline if any."""
+    """The resolved import: which bag topic goes where, the vision if any, the time base."""
 
     joints: BagTopic | None
     image: BagTopic | None
-    pipeline: VisionPipeline | None
+    calibration: Calibration | None
     curvature: str
     counts: dict[str, int] = field(default_factory=dict)
+    clock: str = "log"
+    start_ns: int | None = None  # None: the first message's log time, known once it is read
 
     @property
     def mapping(self) -> dict[str, str]:
@@ -538,22 +612,179 @@ def import_bag(bag_path: str | Path, out_path: str | Path, options: ImportOption
     _check_out(bag_path, out_path)
     with _Bag(bag_path) as bag:
         topics = bag.topics()
+        return _import(bag, topics, _plan(bag, topics, options), out_path, options, progress)
+
+
+# --------------------------------------------------------------------------- an upload, for the replay page
+
+
+def convert_for_replay(bag_path: str | Path, out_path: str | Path, vision: VisionSetup | None = None,
+                       progress: Progress | None = None) -> ImportReport:
+    """Convert a raw rosbag2 upload for replay, choosing what `paperviz convert` is told.
+
+    - Topics: the one JointState topic and the one CompressedImage/Image topic, found by
+      type as import_bag finds them; topics that cannot be decoded are skipped (and named
+      in the notes) rather than stopping the upload.
+    - Calibration: vision if given, else the scenario and paper of the bag's
+      `paperviz.synthetic` (or `paperviz.setup`) metadata record, so curvature is added;
+      without either the frames are imported without curvature and a note says how to
+      add it by hand.
+    - Time: header stamps from the record's `trial_start_ns` when it has one (a synthetic
+      trial's start, so the log's times are the trial's); else header stamps from the
+      earliest when the bag's stamps agree with its log times (within 1 s); else log
+      times from the first message. report.clock and report.start_ns say which.
+    - Joint names: renamed to paperviz's by the record's `joint_map` (JSON) when present.
+    - Metadata: source hardware, as any import; `synthetic` "true" and the record itself
+      (`bag_label`, JSON) when the bag says it was made from a simulation.
+
+    Raises BagImportError with how to convert by hand when the bag has nothing to import
+    (NothingToImport) or two topics of a type; LogError when the file is not a readable
+    rosbag2 MCAP; as import_bag otherwise.
+    """
+    bag_path, out_path = Path(bag_path), Path(out_path)
+    _check_out(bag_path, out_path)
+    with _Bag(bag_path) as bag:
+        topics = bag.topics()
+        joints, images = _candidates(topics, JOINT_TYPES), _candidates(topics, IMAGE_TYPES)
+        by_hand = _by_hand(bag.path)
+        if not joints and not images:
+            listing = ", ".join(f"{t.name} ({t.ros_type})" for t in topics) or "none"
+            raise NothingToImport(bag.path, f"has nothing to replay: no {JOINT_STATE}, {COMPRESSED_IMAGE} or {IMAGE} "
+                                            f"topic with messages (its topics: {listing})",
+                                  f"record the robot's joint states and camera; a bag that has them converts by "
+                                  f"hand with `{by_hand}`")
+        for found, what, option in ((joints, "joint-state", "--joints-topic"),
+                                    (images, "camera-image", "--image-topic")):
+            if len(found) > 1:
+                raise BagImportError(bag.path, found[0].name,
+                                     f"is one of {len(found)} {what} topics ({', '.join(t.name for t in found)}), so "
+                                     f"the replay cannot choose; convert by hand with `{by_hand} {option} TOPIC`")
+        record_name, record = _label(bag.metadata())
+        notes: list[str] = []
+        setup = vision or _setup_of(bag.path, record_name, record)
+        rename = _joint_map(bag.path, record_name, record)
+        options = ImportOptions(vision=setup, skip_undecodable=True, joint_names=tuple(rename.items()))
         plan = _plan(bag, topics, options)
-        metadata = _metadata(bag_path, plan, options)
-        writer = LogWriter(out_path, metadata, source="hardware")
-        copy = _Copy(bag, writer, plan)
+        clock, start_ns, clock_note = _time_base(bag, plan, record_name, record)
+        plan.clock, plan.start_ns = clock, start_ns
+        options = replace(options, clock=clock, start_ns=start_ns)
+        notes.append(clock_note)
+        synthetic = record.get("synthetic", "").strip().lower() == "true"
+        extra: dict = {}
+        if synthetic:
+            extra["synthetic"] = "true"
+        if record:
+            extra["bag_label"] = {"name": record_name, **record}
+        report = _import(bag, topics, plan, out_path, options, progress, extra)
+    if synthetic:
+        notes.insert(0, f"synthetic: the bag says it was made by {record.get('made_by', 'a simulation')}, "
+                        f"not recorded on a robot")
+    if report.curvature == "added":
+        source = "given" if vision is not None else f"from the bag's {record_name} metadata"
+        notes.append(f"curvature {report.curvature_note}; calibrated as a {setup.scenario} trial on {setup.paper} "
+                     f"({source})")
+    elif report.curvature == "no-calibration":
+        notes.append(f"no curvature: the bag does not say which scenario and paper it recorded; convert by hand "
+                     f"with `{by_hand}` to add it")
+    if report.acquired_frames:
+        at = ", ".join(str(i) for i in report.acquired_frames)
+        images_at = f"image{'s' * (len(report.acquired_frames) > 1)} {at}"
+        notes.append(f"the dots were found by searching the whole frame at {images_at} "
+                     f"(the sheet was away from its calibrated pose, or the tracker had lost them)")
+    undecodable = [t.name for t in topics if t.message_count and not t.decodable]
+    if undecodable:
+        notes.append(f"skipped, cannot be decoded: {', '.join(undecodable)}")
+    return replace(report, synthetic=synthetic, notes=tuple(notes))
+
+
+def _by_hand(bag_path: Path) -> str:
+    return (f"paperviz convert {bag_path.name} OUT.mcap --scenario {'|'.join(('one-handed', 'two-handed'))} "
+            f"--paper {'|'.join(PRESETS)}")
+
+
+def _label(metadata: dict[str, dict[str, str]]) -> tuple[str, dict[str, str]]:
+    """The bag's description of itself: (record name, its keys), or ("", {})."""
+    for name in LABEL_NAMES:
+        if name in metadata:
+            return name, dict(metadata[name])
+    return "", {}
+
+
+def _setup_of(path: Path, record_name: str, record: dict[str, str]) -> VisionSetup | None:
+    """The calibration the bag's record names (scenario and paper), or None."""
+    if "scenario" not in record:
+        return None
+    try:
+        return VisionSetup(record["scenario"], record.get("paper", "A4"))
+    except InvalidParameter as e:
+        raise LogError(path, f"its {record_name} metadata names a calibration paperviz does not know: {e}",
+                       f"convert by hand with `{_by_hand(path)}`") from None
+
+
+def _joint_map(path: Path, record_name: str, record: dict[str, str]) -> dict[str, str]:
+    """The record's joint_map (bag name → paperviz name), or {}."""
+    if "joint_map" not in record:
+        return {}
+    try:
+        names = json.loads(record["joint_map"])
+    except ValueError:
+        names = None
+    if not isinstance(names, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in names.items()):
+        raise LogError(path, f"its {record_name} metadata has a joint_map that is not a JSON object of names")
+    return names
+
+
+def _time_base(bag: _Bag, plan: _Plan, record_name: str, record: dict[str, str]) -> tuple[str, int | None, str]:
+    """(clock, start_ns, a note saying which): the record's trial start on the stamps' clock;
+    else header stamps when they are on the log's clock, from the earliest; else log times."""
+    if "trial_start_ns" in record:
         try:
-            duration_ns = copy.run(progress)
-        except BaseException as e:
-            writer.abandon()
-            partial_path(out_path).unlink(missing_ok=True)
-            if isinstance(e, OSError):
-                raise LogError(out_path, f"cannot be written: {e.strerror or e}") from None
-            raise
-        writer.close()
+            start = int(record["trial_start_ns"])
+        except ValueError:
+            raise LogError(bag.path, f"its {record_name} metadata has a trial_start_ns that is not integer ns: "
+                                     f"{record['trial_start_ns']!r}") from None
+        return "stamp", start, (f"times: header stamps, t = 0 at the trial's start ({record_name} trial_start_ns "
+                                f"{start} ns)")
+    firsts = _first_stamps(bag, plan)
+    apart = {topic: abs(stamp - log) for topic, (stamp, log) in firsts.items()}
+    if apart and all(d < STAMPS_AGREE_NS for d in apart.values()):
+        start = min(stamp for stamp, _ in firsts.values())
+        return "stamp", start, f"times: header stamps, t = 0 at the earliest first stamp ({start} ns)"
+    worst = max(apart, key=apart.get) if apart else None
+    why = f" ({worst}'s stamps are {apart[worst] / 1e9:.1f} s from its log times)" if worst else ""
+    return "log", None, (f"times: the bag's log times from its first message; the header stamps are on another "
+                         f"clock{why}")
+
+
+def _import(bag: _Bag, topics: list[BagTopic], plan: _Plan, out_path: Path, options: ImportOptions,
+            progress: Progress | None, extra_metadata: dict | None = None) -> ImportReport:
+    """The one pass of an import whose plan is made: write the log, report what was done."""
+    if plan.clock == "stamp" and plan.start_ns is None:
+        firsts = _first_stamps(bag, plan)
+        plan.start_ns = min((stamp for stamp, _ in firsts.values()), default=None)
+    copy = _Copy(bag, plan, dict(options.joint_names))
+    try:
+        duration_ns = copy.run(progress, lambda: _open_log(out_path, bag.path, plan, options, extra_metadata))
+    except BaseException as e:
+        if copy.writer is not None:
+            copy.writer.abandon()
+        partial_path(out_path).unlink(missing_ok=True)
+        if isinstance(e, OSError):
+            raise LogError(out_path, f"cannot be written: {e.strerror or e}") from None
+        raise
+    writer = copy.writer or _open_log(out_path, bag.path, plan, options, extra_metadata)  # a bag without messages
+    writer.close()
     skipped = tuple(t.name for t in topics if t.name not in plan.mapping.values())
-    return ImportReport(bag_path, out_path, tuple(topics), plan.mapping, dict(plan.counts), skipped, duration_ns,
-                        plan.curvature, copy.tracked)
+    eye = copy.eye
+    return ImportReport(bag.path, out_path, tuple(topics), plan.mapping, dict(plan.counts), skipped, duration_ns,
+                        plan.curvature, copy.tracked, plan.clock, plan.start_ns or 0,
+                        tuple(eye.acquired) if eye is not None else (), options.vision)
+
+
+def _open_log(out_path: Path, bag_path: Path, plan: _Plan, options: ImportOptions,
+              extra_metadata: dict | None) -> LogWriter:
+    """The log's writer, opened once the time origin is known (it goes into the metadata)."""
+    return LogWriter(out_path, {**_metadata(bag_path, plan, options), **(extra_metadata or {})}, source="hardware")
 
 
 def _check_out(bag_path: Path, out_path: Path) -> None:
@@ -580,20 +811,20 @@ def _plan(bag: _Bag, topics: list[BagTopic], options: ImportOptions) -> _Plan:
         listing = ", ".join(f"{t.name} ({t.ros_type})" for t in topics) or "none"
         raise LogError(bag.path, f"has nothing to import: no {JOINT_STATE}, {COMPRESSED_IMAGE} or {IMAGE} topic "
                                  f"with messages (its topics: {listing})")
-    pipeline, curvature = _pipeline(image, options)
+    calibration, curvature = _calibration(image, options)
     counts = {JOINTS_OUT: joints.message_count if joints else 0, IMAGE_OUT: image.message_count if image else 0,
-              CURVATURE_OUT: image.message_count if image and pipeline else 0}
-    return _Plan(joints, image, pipeline, curvature, counts)
+              CURVATURE_OUT: image.message_count if image and calibration else 0}
+    return _Plan(joints, image, calibration, curvature, counts, options.clock, options.start_ns)
 
 
-def _pipeline(image: BagTopic | None, options: ImportOptions) -> tuple[VisionPipeline | None, str]:
-    """The vision pipeline for the frames, if there are frames and a calibration; and the curvature status."""
+def _calibration(image: BagTopic | None, options: ImportOptions) -> tuple[Calibration | None, str]:
+    """The calibration for the frames, if there are frames and one is given; and the curvature status."""
     if image is None or not image.message_count:
         return None, "no-frames"
     calibration = options.calibration or (options.vision.calibration() if options.vision else None)
     if calibration is None:
         return None, "no-calibration"
-    return VisionPipeline(calibration), "added"
+    return calibration, "added"
 
 
 def _pick(path: Path, topics: list[BagTopic], wanted: str | None, types: tuple[str, ...], what: str,
@@ -607,12 +838,17 @@ def _pick(path: Path, topics: list[BagTopic], wanted: str | None, types: tuple[s
         if _ros2_type(found.ros_type) not in types:
             raise BagImportError(path, wanted, f"carries {found.ros_type}, not {' or '.join(types)}")
         return found
-    candidates = [t for t in topics if _ros2_type(t.ros_type) in types and t.message_count > 0]
+    candidates = _candidates(topics, types)
     if len(candidates) > 1:
         names = ", ".join(t.name for t in candidates)
         raise LogError(path, f"has {len(candidates)} {what} topics: {names}",
                        f"choose one with ImportOptions.{option} (paperviz convert --{option.replace('_', '-')})")
     return candidates[0] if candidates else None
+
+
+def _candidates(topics: list[BagTopic], types: tuple[str, ...]) -> list[BagTopic]:
+    """The topics of one of these types that have messages."""
+    return [t for t in topics if _ros2_type(t.ros_type) in types and t.message_count > 0]
 
 
 def _ros2_type(ros_type: str | None) -> str | None:
@@ -625,29 +861,140 @@ def _ros2_type(ros_type: str | None) -> str | None:
 
 def _metadata(bag_path: Path, plan: _Plan, options: ImportOptions) -> dict:
     metadata: dict = {"bag": bag_path.name, "topic_map": plan.mapping, "counts": plan.counts,
-                      "curvature": plan.curvature}
+                      "curvature": plan.curvature, "clock": plan.clock, "start_ns": str(plan.start_ns)}
     if options.vision is not None:
         metadata["vision"] = {"scenario": options.vision.scenario, "paper": options.vision.paper}
+        metadata["scenario"], metadata["paper"] = options.vision.scenario, options.vision.paper
+    if options.joint_names:
+        metadata["joint_names_from_bag"] = dict(options.joint_names)
     return metadata
 
 
-class _Copy:
-    """One pass over the bag: the mapped topics' messages converted and written."""
+def _stamp_ns(stamp: dict) -> int:
+    return stamp["sec"] * 1_000_000_000 + stamp["nsec"]
 
-    def __init__(self, bag: _Bag, writer: LogWriter, plan: _Plan) -> None:
-        self.bag, self.writer, self.plan = bag, writer, plan
+
+def _first_stamps(bag: _Bag, plan: _Plan) -> dict[str, tuple[int, int]]:
+    """(header stamp, log time) in ns of the first message of each imported topic: reads the
+    bag only until each has been seen (messages of other topics are not decoded)."""
+    wanted = set(plan.mapping.values())
+    seen: dict[str, tuple[int, int]] = {}
+    for channel, message in bag.messages():
+        if channel.topic in wanted and channel.topic not in seen:
+            ros = bag.decode(channel, message, 0)
+            seen[channel.topic] = (_stamp_ns(ros_stamp(ros, message.log_time)), message.log_time)
+            if len(seen) == len(wanted):
+                break
+    return seen
+
+
+class _Eye:
+    """The vision pipeline over a bag's frames, with a cold start and a search for lost dots.
+
+    The tracker starts where the calibration put the dots (the sheet at its calibrated
+    pose) and follows them from frame to frame. A bag's camera may start with the sheet
+    elsewhere (mid-swing, say), where the tracker would never find them, and after a fast
+    move that lost them the tracker's local search may not find them again in a noisy
+    camera. So a frame where the dots are not all found is searched whole: the first
+    frame, and then every ACQUIRE_EVERY frames while they stay lost. The dots found (all
+    of them, or the search changes nothing) become the edges' start positions (several
+    edges: each dot to the marker nearest it, in one assignment; each edge's dots in the
+    calibrated order along the edge) and the pipeline restarts from them on that frame.
+    """
+
+    def __init__(self, calibration: Calibration) -> None:
+        self.calibration = calibration
+        self.pipeline = VisionPipeline(calibration)
+        self.missing = 0  # frames in a row without every dot
+        self.frames = 0
+        self.acquired: list[int] = []  # frames where the dots were found by the whole-frame search
+
+    def process(self, frame: np.ndarray, time_s: float) -> VisionResult:
+        index = self.frames
+        self.frames += 1
+        result = self.pipeline.process(frame, time_s)
+        if result.markers_found:
+            self.missing = 0
+            return result
+        self.missing += 1
+        if not (index == 0 or self.missing % ACQUIRE_EVERY == 0):
+            return result
+        last_seen = [e.track.uv for e in result.edges]  # a lost dot keeps its last place
+        starts = _acquired_edges(frame, self.calibration, last_seen, self.pipeline.tracker_settings)
+        if starts is None:
+            return result
+        calibration = replace(self.calibration, edges=tuple(replace(e, initial_uv=uv)
+                                                            for e, uv in zip(self.calibration.edges, starts)))
+        pipeline = VisionPipeline(calibration, tracker_settings=self.pipeline.tracker_settings,
+                                  trigger_settings=self.pipeline.trigger_settings)
+        again = pipeline.process(frame, time_s)
+        if not again.markers_found:
+            return result
+        self.pipeline, self.missing = pipeline, 0
+        self.acquired.append(index)
+        return again
+
+
+def _acquired_edges(frame: np.ndarray, calibration: Calibration, last_seen: list[np.ndarray],
+                    settings: TrackerSettings) -> list[np.ndarray] | None:
+    """Each edge's (count, 2) dot centres found anywhere in the frame, or None when not all
+    are there; last_seen: each edge's (count, 2) last known dots, which say whose a dot is
+    and which way along the edge they run."""
+    edges = calibration.edges
+    counts = [e.layout.count for e in edges]
+    uv = acquire(frame, sum(counts), settings)
+    if np.isnan(uv).any():
+        return None
+    if len(edges) > 1:  # which dot is whose: the assignment nearest the last known positions
+        from scipy.optimize import linear_sum_assignment  # only several edges need it
+
+        known = np.vstack(last_seen)
+        rows, cols = linear_sum_assignment(np.linalg.norm(known[:, None, :] - uv[None, :, :], axis=2))
+        uv = uv[cols[np.argsort(rows)]]
+    out, at = [], 0
+    for seen, n in zip(last_seen, counts):
+        out.append(_along_edge(uv[at:at + n], seen))
+        at += n
+    return out
+
+
+def _along_edge(uv: np.ndarray, known_uv: np.ndarray) -> np.ndarray:
+    """(n, 2) dots ordered along their line, first to last the way the known dots run."""
+    centred = uv - uv.mean(axis=0)
+    axis = np.linalg.svd(centred, full_matrices=False)[2][0]
+    if np.dot(axis, known_uv[-1] - known_uv[0]) < 0.0:
+        axis = -axis
+    return uv[np.argsort(centred @ axis)]
+
+
+class _Copy:
+    """One pass over the bag: the mapped topics' messages converted and written.
+
+    The writer is opened at the first message (the origin it records may be the first
+    message's log time); open_log makes it.
+    """
+
+    def __init__(self, bag: _Bag, plan: _Plan, rename: dict[str, str]) -> None:
+        self.bag, self.plan, self.rename = bag, plan, rename
+        self.writer: LogWriter | None = None
         self.joints = plan.joints.name if plan.joints else None
         self.image = plan.image.name if plan.image else None
         self.image_type = _ros2_type(plan.image.ros_type) if plan.image else None
+        self.eye = _Eye(plan.calibration) if plan.calibration is not None else None
         self.tracked = 0  # frames in which every marker was found
 
-    def run(self, progress: Progress | None) -> int:
-        """Write every message of the mapped topics; return the bag's duration (ns)."""
+    def run(self, progress: Progress | None, open_log: Callable[[], LogWriter]) -> int:
+        """Write every message of the mapped topics; return the bag's duration (ns of log time)."""
         total = self.plan.counts[JOINTS_OUT] + self.plan.counts[IMAGE_OUT]
         seen = {topic: 0 for topic in (self.joints, self.image) if topic is not None}  # messages per mapped topic
-        start = last = None
-        for channel, message in self.bag.messages():  # every topic: the bag's first message is t = 0
-            start = message.log_time if start is None else start
+        stamped = self.plan.clock == "stamp"
+        first = last = None
+        for channel, message in self.bag.messages():  # every topic: the first message is the default t = 0
+            if first is None:
+                first = message.log_time
+                if self.plan.start_ns is None:
+                    self.plan.start_ns = first
+                self.writer = open_log()
             last = message.log_time
             if channel.topic not in seen:
                 continue
@@ -655,14 +1002,19 @@ class _Copy:
             seen[channel.topic] += 1
             ros = self.bag.decode(channel, message, index)
             stamp = ros_stamp(ros, message.log_time)
-            t_ns = message.log_time - start
+            t_ns = (_stamp_ns(stamp) if stamped else message.log_time) - self.plan.start_ns
+            if t_ns < 0:
+                raise self._error(channel.topic, f"message {index} ({'stamp' if stamped else 'log time'} "
+                                                 f"{_stamp_ns(stamp) if stamped else message.log_time} ns) is "
+                                                 f"{-t_ns / 1e6:.3f} ms before the log's start "
+                                                 f"({self.plan.start_ns} ns)")
             if channel.topic == self.joints:
                 self._joints(index, ros, stamp, t_ns)
             else:
                 self._frame(index, ros, stamp, t_ns)
             if progress is not None:
                 progress(sum(seen.values()), total)
-        return last - start if start is not None else 0
+        return last - first if first is not None else 0
 
     def _error(self, topic: str | None, cause: str) -> BagImportError:
         return BagImportError(self.bag.path, topic or "", cause)
@@ -672,24 +1024,27 @@ class _Copy:
             message = joint_states(ros, stamp)
         except (TypeError, ValueError, AttributeError) as e:
             raise self._error(self.joints, f"message {index} is not a usable JointState: {_reason(e)}") from None
+        if self.rename:
+            for joint in message["joints"]:
+                joint["name"] = self.rename.get(joint["name"], joint["name"])
         self.writer.write(JOINTS_OUT, t_ns, message)
 
     def _frame(self, index: int, ros: object, stamp: dict, t_ns: int) -> None:
-        """One camera frame to /camera/image and, with a pipeline, its curvature to /vision/curvature."""
-        pipeline = self.plan.pipeline
+        """One camera frame to /camera/image and, with a calibration, its curvature to /vision/curvature."""
+        eye = self.eye
         try:
-            fmt, data, pixels = frame_of(self.image_type or "", ros, need_pixels=pipeline is not None)
+            fmt, data, pixels = frame_of(self.image_type or "", ros, need_pixels=eye is not None)
         except ValueError as e:  # raised here with a sentence that says what is wrong
             raise self._error(self.image, f"message {index}: {e}") from None
         except (TypeError, AttributeError, cv2.error) as e:
             raise self._error(self.image, f"message {index} is not a usable image: {_reason(e)}") from None
         self.writer.write(IMAGE_OUT, t_ns, compressed_image(ros, stamp, fmt, data))
-        if pipeline is None or pixels is None:
+        if eye is None or pixels is None:
             return
         try:
-            result = pipeline.process(grey8(pixels), t_ns / 1e9)
+            result = eye.process(grey8(pixels), t_ns / 1e9)
         except FrameError:
-            h, w = pipeline.calibration.camera.frame_shape
+            h, w = eye.calibration.camera.frame_shape
             raise self._error(self.image, f"message {index} is a {pixels.shape[1]}×{pixels.shape[0]} frame; "
                                           f"the calibrated camera takes {w}×{h} frames") from None
         self.writer.write(CURVATURE_OUT, t_ns, curvature_message(result))
