@@ -166,7 +166,8 @@ def without_outcome_record(src: Path, dst: Path) -> None:
         ids = {}
         for cid, c in sorted(summary.channels.items()):
             sch = summary.schemas[c.schema_id]
-            ids[cid] = w.register_channel(c.topic, c.message_encoding, w.register_schema(sch.name, sch.encoding, sch.data))
+            schema = w.register_schema(sch.name, sch.encoding, sch.data)
+            ids[cid] = w.register_channel(c.topic, c.message_encoding, schema)
         for c, m in messages:
             w.add_message(ids[c.id], m.log_time, m.data, m.publish_time, m.sequence)
         w.finish()

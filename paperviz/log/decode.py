@@ -114,7 +114,8 @@ class _Payload:
             raise self.fail(f"{where} is {_kind(value)}, not true or false")
         return value
 
-    def string(self, value: Any, where: str, nullable: bool = False, choices: Iterable[str] | None = None) -> str | None:
+    def string(self, value: Any, where: str, nullable: bool = False,
+               choices: Iterable[str] | None = None) -> str | None:
         if value is None and nullable:
             return None
         if not isinstance(value, str):

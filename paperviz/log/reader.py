@@ -143,8 +143,8 @@ class LogReader:
 
     cache_bytes: how many bytes of decompressed chunks to keep for later reads (LRU,
     counted as the chunks' uncompressed sizes; 0: none), settable later. chunks_read: chunks
-    read from the file so far (a damaged one too); cache_hits: chunk reads answered by the cache. Safe to share
-    between threads."""
+    read from the file so far (a damaged one too); cache_hits: chunk reads the cache
+    answered. Safe to share between threads."""
 
     def __init__(self, path: str | Path, cache_bytes: int = DEFAULT_CACHE_BYTES) -> None:
         self._lock = threading.Lock()

@@ -6,7 +6,8 @@ At lower rates (RecordOptions): the sheet state and the joints (state_hz), the c
 image, stored smaller than the vision ran at, with its dot and spline annotations in the
 stored image's pixels, and the poses (`/tf`) with it (image_fps). As they happen: the
 frames' events (phase switches, trigger firings, shape changes, creases, slips). At the end:
-the outcome, as a message and as the `paperviz.outcome` metadata record. The rates and the image size are in the metadata.
+the outcome, as a message and as the `paperviz.outcome` metadata record. The rates and the
+image size are in the metadata.
 """
 
 from __future__ import annotations

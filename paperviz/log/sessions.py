@@ -194,7 +194,8 @@ def _labelled(s: SessionSummary) -> SessionSummary:
         parts.append(f"MCAP file ({s.profile} profile)" if s.profile else "MCAP file")
     if s.success is not None:
         shapes = "→".join(s.shape_sequence)
-        parts.append(("success" if s.success else f"failure: {s.failure or 'unknown'}") + (f", {shapes}" if shapes else ""))
+        result = "success" if s.success else f"failure: {s.failure or 'unknown'}"
+        parts.append(result + (f", {shapes}" if shapes else ""))
     parts.append(f"{s.duration_s:.2f} s")
     if s.source == "hardware":
         have = [word for topic, word in TOPIC_WORDS.items() if s.has(topic)]

@@ -161,8 +161,9 @@ def test_decoders_invert_the_messages_exactly(tmp_path):
         w.write("/hand/joints", 40, {"timestamp": time_of(40), "joints": [
             {"name": "a", "position": 0.5, "velocity": -1.0, "effort": 2.0}, {"name": "b", "position": 0.25}]})
         w.write("/vision/curvature", 50, {"edges": [
-            {"edge": "alpha", "markers_found": [True, False, True, True], "markers_uv": [[1, 2], [3, 4], [5, 6], [7, 8]],
-             "bend": None, "bend_3d": None, "curvature_px": None, "sign": 0}]})
+            {"edge": "alpha", "markers_found": [True, False, True, True],
+             "markers_uv": [[1, 2], [3, 4], [5, 6], [7, 8]], "bend": None, "bend_3d": None, "curvature_px": None,
+             "sign": 0}]})
     r = LogReader(path)
     (sheet,) = [D.sheet_state(m) for m in r.messages("/sheet/state")]
     np.testing.assert_array_equal(sheet.positions, q)

@@ -107,7 +107,8 @@ def test_a_damaged_outcome_record_falls_back_to_the_message_and_says_so(tmp_path
     s = summarize(path)
     assert (s.success, s.failure, s.shape_sequence, s.outcome_from) == (False, "slip", ("D", "B"), "message")
     assert s.recovered and "paperviz.outcome record" in s.note and "success" in s.note
-    assert s.label == "two-handed A5 vision · failure: slip, D→B · 0.00 s · damaged or unfinished: partly recovered"
+    assert s.label == ("two-handed A5 vision · failure: slip, D→B · 0.00 s · "
+                       "damaged or unfinished: partly recovered")
 
 
 def test_a_damaged_outcome_message_leaves_the_outcome_unknown(tmp_path):
@@ -207,8 +208,8 @@ LABEL = {"synthetic": "true", "made_by": "tools/make_robot_bag.py", "scenario": 
 
 def test_a_converted_synthetic_bag_tells_the_trial_it_was_made_from(tmp_path):
     path = tmp_path / "converted.mcap"
-    with LogWriter(path, {"bag": "robot.mcap", "synthetic": "true", "bag_label": {"name": "paperviz.synthetic", **LABEL}},
-                   source="hardware") as w:
+    metadata = {"bag": "robot.mcap", "synthetic": "true", "bag_label": {"name": "paperviz.synthetic", **LABEL}}
+    with LogWriter(path, metadata, source="hardware") as w:
         w.write("/hand/joints", 0, {"joints": [{"name": "arm", "position": 0.0}]})
     s = summarize(path)
     assert (s.source, s.synthetic, s.operation, s.paper, s.trigger, s.seed) == \
