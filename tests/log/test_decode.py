@@ -387,3 +387,33 @@ def test_a_bad_message_in_a_log_stops_its_series_with_the_file_topic_and_time(tm
     with pytest.raises(MessageError, match=r"bad\.mcap: the /sheet/state message at 0\.002500 s: positions hold 40"):
         series(LogReader(path), "/sheet/state")
     assert len(series(LogReader(path), "/sheet/state", end_s=0.002)["time_s"]) == 1
+
+
+def test_a_converted_robot_bag_decodes_and_gives_its_series(write_bag, tmp_path):
+    from paperviz.log.ros2 import import_bag
+
+    t0, ms = 1_700_000_000_000_000_000, 1_000_000
+    picture = np.random.default_rng(3).integers(0, 256, (24, 32, 3), dtype=np.uint8)
+    header = {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "camera"}
+    records = []
+    for i in range(5):
+        records.append(("/joint_states", "sensor_msgs/msg/JointState",
+                        {"header": header, "name": ["wrist", "index"], "position": [0.1 * i, -0.1 * i],
+                         "velocity": [], "effort": [1.0]}, t0 + i * 10 * ms))
+        records.append(("/camera/image/compressed", "sensor_msgs/msg/CompressedImage",
+                        {"header": header, "format": "png", "data": cv2.imencode(".png", picture)[1].tobytes()},
+                        t0 + i * 10 * ms + 5 * ms))
+    out = tmp_path / "robot-log.mcap"
+    import_bag(write_bag("robot.mcap", records), out)
+    reader = LogReader(out)
+    state = state_at(reader, 0.05)
+    assert set(state) == {"/hand/joints", "/camera/image"}
+    np.testing.assert_array_equal(state["/camera/image"].pixels, picture)
+    assert state["/camera/image"].stamp_ns == t0 + 45 * ms  # a zero header stamp: the bag's log time
+    joints = series(reader, "/hand/joints")
+    assert joints["names"] == ["wrist", "index"] and joints["time_s"] == [0.0, 0.01, 0.02, 0.03, 0.04]
+    assert joints["position"][2] == [pytest.approx(0.2), pytest.approx(-0.2)]
+    assert joints["velocity"][0] == [None, None] and joints["effort"][0] == [1.0, None]
+    assert series(reader, "/camera/image")["format"] == ["png"] * 5
+    assert series(reader, "/vision/curvature")["time_s"] == [] and series(reader, "/trial/outcome") == []
+    json.dumps([series(reader, t) for t in TOPICS], allow_nan=False)
