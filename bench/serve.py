@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import re
 import socket
@@ -210,6 +211,38 @@ def get_json(url: str) -> dict:
         return json.load(r)
 
 
+@contextlib.contextmanager
+def served(data: Path, max_simulations: int):
+    """`paperviz serve` on a free port over data, ready (kernels warm): yields its base URL;
+    stopped after, with the server's own errors shown on stderr."""
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    log_path = Path(data) / "server.log"
+    log = open(log_path, "w")
+    server = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port", str(port), "--data-dir",
+                               str(data), "--max-simulations", str(max_simulations)], cwd=ROOT, stdout=log,
+                              stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 300
+        while True:
+            try:
+                if get_json(base + "/api/health")["status"] == "ok":
+                    break
+            except OSError:
+                pass
+            if time.monotonic() > deadline or server.poll() is not None:
+                raise SystemExit("the server did not start")
+            time.sleep(0.3)
+        yield base
+    finally:
+        server.terminate()
+        server.wait(15)
+        log.close()
+        text = log_path.read_text()
+        if "Traceback" in text or "ERROR" in text:  # the server's own complaints, shown with the figures
+            print("server log:\n" + text[text.find("ERROR"):][:3000], file=sys.stderr)
+
+
 async def measure(base: str, ws_url: str, n_clients: int, seconds: float, cap: int) -> dict:
     clients = [Client(i, ws_url) for i in range(n_clients)]
     for c in clients:
@@ -267,33 +300,10 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=10)
     parser.add_argument("--seconds", type=float, default=20.0, help="measured window (runs restart as they end)")
     args = parser.parse_args()
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
     cap = 2
-    with tempfile.TemporaryDirectory() as data:
-        log = open(Path(data) / "server.log", "w")
-        server = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port", str(port), "--data-dir",
-                                   data, "--max-simulations", str(cap)], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
-        try:
-            deadline = time.monotonic() + 300
-            while True:
-                try:
-                    if get_json(base + "/api/health")["status"] == "ok":
-                        break
-                except OSError:
-                    pass
-                if time.monotonic() > deadline or server.poll() is not None:
-                    raise SystemExit("the server did not start")
-                time.sleep(0.3)
-            out = asyncio.run(measure(base, f"ws://127.0.0.1:{port}/live", args.clients, args.seconds, cap))
-        finally:
-            server.terminate()
-            server.wait(15)
-            log.close()
-            text = (Path(data) / "server.log").read_text()
-            if "Traceback" in text or "ERROR" in text:  # the server's own complaints, shown with the figures
-                first = text[text.find("ERROR"):][:3000]
-                print("server log:\n" + first, file=sys.stderr)
+    with tempfile.TemporaryDirectory() as data, served(Path(data), cap) as base:
+        ws = base.replace("http://", "ws://") + "/live"
+        out = asyncio.run(measure(base, ws, args.clients, args.seconds, cap))
     if args.json:
         print(json.dumps(out))
         return

@@ -29,6 +29,9 @@ class Settings(BaseSettings):
                                  description="Simulations that may run at once (default: the number of cores).")
     allowed_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="Origins allowed to connect, comma-separated (default: the server's own).")
+    max_upload_mb: float = Field(200.0, gt=0, le=100_000, description="Largest recording an upload may be (MB).")
+    allow_uploads: bool = Field(True, description="Whether recordings may be uploaded.")
+    allow_delete: bool = Field(True, description="Whether runs and uploads may be deleted (shipped samples never).")
 
     @field_validator("allowed_origins", mode="before")
     @classmethod
@@ -40,3 +43,7 @@ class Settings(BaseSettings):
     @property
     def runs_dir(self) -> Path:
         return self.data_dir / "runs"
+
+    @property
+    def max_upload_bytes(self) -> int:
+        return int(self.max_upload_mb * 1_000_000)

@@ -21,9 +21,13 @@ from fastapi.exceptions import RequestValidationError
 from paperviz import __version__
 from webapp.config import Settings
 from webapp.live.hub import LiveHub
-from webapp.routes import health, live, pages, runs
+from webapp.replay.page import ReplayPage
+from webapp.replay.views import ReplayViews
+from webapp.routes import health, live, pages, replay, runs, sessions
 from webapp.runs import RunStore
+from webapp.sessions import SessionStore
 from webapp.simulations import Simulations
+from webapp.upload_limit import UploadLimit
 
 log = logging.getLogger("paperviz.server")
 
@@ -43,10 +47,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.simulations = sims
         app.state.viser = scene
         app.state.hub = LiveHub(scene, sims)
+        app.state.replay = ReplayViews(lambda client, state, view: ReplayPage(client, state, app.state))
         log.info("live scene server on loopback port %d; %d simulation slots", scene.get_port(), sims.cap)
         try:
             yield
         finally:
+            app.state.replay.close()
             app.state.hub.close()
             scene.stop()
             sims.close()
@@ -54,6 +60,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="paperviz", version=__version__, description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
     app.state.runs = RunStore(settings.runs_dir)
+    app.state.sessions = SessionStore(settings.data_dir, max_upload_bytes=settings.max_upload_bytes)
+    # Outermost: an upload over the limit is refused before any of it is read.
+    app.add_middleware(UploadLimit, paths=("/api/sessions",), limit_bytes=lambda: settings.max_upload_bytes)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):
@@ -61,6 +70,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return runs.invalid_run(request, exc)
         return await request_validation_exception_handler(request, exc)
 
-    for module in (pages, health, runs, live):
+    for module in (pages, health, runs, sessions, live, replay):
         app.include_router(module.router)
     return app

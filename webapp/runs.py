@@ -12,6 +12,7 @@ import json
 import os
 import re
 import tempfile
+import threading
 import uuid
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 from webapp.simulations import Simulations
 
 ID_PATTERN = re.compile(r"^[0-9a-f]{32}$")
+RUN_TIMEOUT_S = 600.0  # a trial takes seconds; a run still going after this is stuck
 
 
 class RunFailed(Exception):
@@ -66,35 +68,40 @@ class RunStore:
         return path if path.is_file() else None
 
 
-async def execute(simulations: Simulations, store: RunStore, config: dict) -> dict:
-    """Run a trial of config (TrialConfig fields) to the end in a worker; record its log; return
-    the `paperviz run --json` object with the run's id and log URL. AtCapacity if every slot is
-    taken; RunFailed if the worker dies or refuses."""
-    loop = asyncio.get_running_loop()
-    done: asyncio.Future = loop.create_future()
-    run_id = store.new_id()
-    store.folder.mkdir(parents=True, exist_ok=True)
+def run_now(simulations: Simulations, store: RunStore, config: dict, who: str = "run",
+            timeout_s: float = RUN_TIMEOUT_S) -> dict:
+    """Run a trial of config (TrialConfig fields) to the end in a worker and record its log;
+    the `paperviz run --json` object with the run's id and log URL. AtCapacity if every slot
+    is taken; RunFailed if the worker dies, refuses, or takes longer than timeout_s."""
+    done = threading.Event()
+    box: dict[str, Any] = {}
 
     def on_message(worker, kind: str, payload: Any) -> None:
-        def settle() -> None:
-            if done.done():
-                return
-            if kind == "run-result":
-                done.set_result(payload)
-            elif kind == "error":
-                done.set_exception(RunFailed(str(payload)))
-            elif kind == "exited":
-                done.set_exception(RunFailed(f"the simulation process stopped (exit code {payload})"))
-        loop.call_soon_threadsafe(settle)
+        if kind in ("run-result", "error", "exited") and not done.is_set():
+            box["kind"], box["payload"] = kind, payload
+            done.set()
 
-    worker = await asyncio.to_thread(simulations.acquire, f"run {run_id[:8]}", on_message)
+    run_id = store.new_id()
+    store.folder.mkdir(parents=True, exist_ok=True)
+    worker = simulations.acquire(f"{who} {run_id[:8]}", on_message)
     clean = False
     try:
         worker.send("run", {"config": config, "record": str(store.log_path(run_id))})
-        result = await done
+        if not done.wait(timeout_s):
+            raise RunFailed(f"the run took longer than {timeout_s:.0f} s")
+        kind, payload = box["kind"], box["payload"]
+        if kind == "error":
+            raise RunFailed(str(payload))
+        if kind == "exited":
+            raise RunFailed(f"the simulation process stopped (exit code {payload})")
         clean = True
     finally:
         simulations.release(worker, clean=clean)
-    out = {**result, "id": run_id, "log": f"/api/runs/{run_id}/log.mcap"}
-    await asyncio.to_thread(store.save, run_id, out)
+    out = {**payload, "id": run_id, "log": f"/api/runs/{run_id}/log.mcap"}
+    store.save(run_id, out)
     return out
+
+
+async def execute(simulations: Simulations, store: RunStore, config: dict) -> dict:
+    """run_now, off the event loop."""
+    return await asyncio.to_thread(run_now, simulations, store, config)

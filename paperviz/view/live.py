@@ -83,7 +83,8 @@ class PlaybackClock:
         self._base_sim += frame_s
 
     def hold_at(self, sim_s: float) -> None:
-        """The simulation is at sim_s and far behind: restart the clock from there."""
+        """Go on from sim_s (the simulation is far behind, or a player jumped there), paused
+        or playing as before."""
         self._rebase(sim_s)
 
 

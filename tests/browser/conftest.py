@@ -76,7 +76,10 @@ class Server:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    s = Server(tmp_path_factory.mktemp("served"))
+    data = tmp_path_factory.mktemp("served")
+    for sample in (ROOT / "sessions").glob("*.mcap"):  # the shipped samples, as a fresh install has them
+        shutil.copy(sample, data / sample.name)
+    s = Server(data)
     yield s
     s.stop()
 

@@ -55,3 +55,20 @@ def canvas_variance(page) -> float:
     shot = page.locator("canvas").first.screenshot()
     grey = np.asarray(Image.open(io.BytesIO(shot)).convert("L"), dtype=float)
     return float(grey.var())
+
+
+def choose_containing(page, label: str, text: str) -> None:
+    """Pick the first option of a dropdown whose text contains `text`."""
+    page.get_by_label(label, exact=True).first.click()
+    page.get_by_role("option").filter(has_text=text).first.click()
+
+
+def markdown(page, starts: str) -> str:
+    """The text of the first paragraph that starts with `starts` ("" when there is none)."""
+    loc = page.locator("p").filter(has_text=re.compile("^" + re.escape(starts)))
+    return loc.first.inner_text() if loc.count() else ""
+
+
+def shown_time(text: str) -> float | None:
+    m = re.search(r"t = ([\d.]+) s", text)
+    return float(m.group(1)) if m else None

@@ -30,7 +30,7 @@ def test_the_landing_page_says_what_paperviz_is_and_links_on(server, pages):
 def test_run_shows_the_sheet_reaching_a_and_the_plot_filling(server, pages):
     page = pages(server.url + "/live")
     connected(page)
-    set_number(page, "Speed ×", 0.3)  # slow enough to see it grow on a busy machine (SwiftShader)
+    set_number(page, "Speed ×", 0.15)  # slow enough (17 s) to see it grow on a busy machine (SwiftShader)
     plot_before = page.locator("canvas").nth(1).screenshot()
     run(page)
     seen = [wait_for(lambda: samples(page), timeout_s=120)]

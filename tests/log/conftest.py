@@ -1,13 +1,11 @@
-"""Fixtures for the log tests: where the shared data is, and ROS 2 bags written with the ROS 2 encoder."""
+"""Fixtures for the log tests: ROS 2 bags written with the ROS 2 encoder (the shared data: tests/conftest.py)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
 
 # The ROS 2 message definitions as rosbag2 stores them: the type, then each nested type after a separator.
 _SEPARATOR = "=" * 80 + "\n"
@@ -43,18 +41,6 @@ MSG_DEFINITIONS = {
     ),
     "std_msgs/msg/String": "string data\n",
 }
-
-
-@pytest.fixture(scope="session")
-def shared_data() -> Path:
-    """The shared data folder (Foxglove's schemas, real ROS 2 bags): $PAPERVIZ_SHARED_DATA,
-    else <repo>/../shared/data, else /work/shared/data. Fails (not skips) without it."""
-    env = os.environ.get("PAPERVIZ_SHARED_DATA")
-    candidates = [Path(env)] if env else [REPO.parent / "shared" / "data", Path("/work/shared/data")]
-    for folder in candidates:
-        if folder.is_dir():
-            return folder.resolve()
-    pytest.fail(f"the shared data folder is not at {' or '.join(map(str, candidates))}: set PAPERVIZ_SHARED_DATA to it")
 
 
 @pytest.fixture(scope="session")

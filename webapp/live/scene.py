@@ -37,13 +37,23 @@ class SceneView:
     """The 3D scene of one client: build() once per trial, show() every display frame (the
     caller keeps the two from running at once: LiveSession draws under its lock)."""
 
-    def __init__(self, scene: viser.SceneApi) -> None:
+    def __init__(self, scene: viser.SceneApi, root: str = "", offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 title: str = "", floor: bool = True, camera_scale: float = 0.25) -> None:
+        """root: the scene-tree node everything hangs from ("" for the top), placed at offset
+        (m), so two views can stand side by side; title: put before the label's text;
+        camera_scale: the camera frustum's size relative to the sheet."""
         self.scene = scene
+        self.root = root
+        self.title = title
+        self.camera_scale = camera_scale
         self._handles: list = []
         self.setup: SceneSetup | None = None
         scene.set_up_direction("+z")
-        self._grid = scene.add_grid("/floor", width=1.0, height=1.0, cell_size=0.05, position=(0.0, 0.0, -0.35),
-                                    cell_color=(210, 210, 215), section_color=(170, 170, 180))
+        if root:
+            scene.add_frame(root, show_axes=False, position=offset)
+        if floor:
+            scene.add_grid("/floor", width=1.4, height=1.0, cell_size=0.05, position=(0.0, 0.0, -0.35),
+                           cell_color=(210, 210, 215), section_color=(170, 170, 180))
 
     def clear(self) -> None:
         for h in self._handles:
@@ -51,33 +61,38 @@ class SceneView:
         self._handles = []
         self.setup = None
 
+    def note(self, text: str) -> None:
+        """A label where the sheet would be (for a view with nothing to draw)."""
+        self._handles.append(self.scene.add_label(f"{self.root}/note", text, position=(0.0, 0.0, 0.05),
+                                                  anchor="bottom-center"))
+
     def build(self, setup: SceneSetup, first: DisplayFrame | None = None) -> None:
         """Lay out the scene of a trial (its sheet, fingers and camera)."""
         self.clear()
         s = self.scene
         nx, ny = setup.grid
         q = np.zeros((nx * ny, 3), dtype=np.float32)
-        self.bands = [s.add_mesh_simple(f"/sheet/band{i}", q, NO_FACES, color=c, side="double", flat_shading=False,
+        self.bands = [s.add_mesh_simple(f"{self.root}/sheet/band{i}", q, NO_FACES, color=c, side="double", flat_shading=False,
                                         cast_shadow=False, receive_shadow=False, visible=False)
                       for i, c in enumerate(BAND_COLORS)]
         self._faces = [NO_FACES] * len(self.bands)
         n = len(setup.finger_names)
-        self.links = s.add_line_segments("/hand/links", np.zeros((2 * n, 2, 3), dtype=np.float32), FINGER_COLOR,
+        self.links = s.add_line_segments(f"{self.root}/hand/links", np.zeros((2 * n, 2, 3), dtype=np.float32), FINGER_COLOR,
                                          thickness=0.006)
         verts, faces = _box(*setup.pad_size_m)
         self.pads = s.add_batched_meshes_simple(
-            "/hand/pads", verts, faces, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.zeros((n, 3)),
+            f"{self.root}/hand/pads", verts, faces, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.zeros((n, 3)),
             batched_colors=np.tile(PAD_COLOR, (n, 1)).astype(np.uint8), cast_shadow=False, receive_shadow=False)
-        self.markers = s.add_point_cloud("/vision/markers", np.zeros((1, 3), dtype=np.float32), FOUND_COLOR,
+        self.markers = s.add_point_cloud(f"{self.root}/vision/markers", np.zeros((1, 3), dtype=np.float32), FOUND_COLOR,
                                          point_size=0.009, point_shape="circle", precision="float32")
         self.splines: dict[str, viser.SplineCatmullRomHandle] = {}
         size = max(setup.sheet_size_m)
-        self.camera = s.add_camera_frustum("/camera", fov=setup.camera_fov_rad, aspect=setup.camera_aspect,
-                                           scale=0.25 * size, thickness=0.003, color=(60, 60, 70),
+        self.camera = s.add_camera_frustum(f"{self.root}/camera", fov=setup.camera_fov_rad, aspect=setup.camera_aspect,
+                                           scale=self.camera_scale * size, thickness=0.003, color=(60, 60, 70),
                                            wxyz=setup.camera_wxyz, position=setup.camera_position)
-        self.camera_label = s.add_label("/camera/label", "camera (500 fps)", position=setup.camera_position,
+        self.camera_label = s.add_label(f"{self.root}/camera/label", "camera (500 fps)", position=setup.camera_position,
                                         anchor="bottom-center")
-        self.label = s.add_label("/label", "", position=(0.0, 0.0, 0.6 * size), anchor="bottom-center",
+        self.label = s.add_label(f"{self.root}/label", "", position=(0.0, 0.0, 0.6 * size), anchor="bottom-center",
                                  font_screen_scale=1.4)
         self.creases = None
         self._crease_count = 0
@@ -102,10 +117,14 @@ class SceneView:
                     band.visible = True
             elif band.visible:
                 band.visible = False
-        self.links.points = np.concatenate([f.fingers[:, 0:2], f.fingers[:, 1:3]]).astype(np.float32)
         names = self.setup.finger_names
-        self.pads.batched_wxyzs = np.array([f.pads[n][0] for n in names], dtype=np.float32)
-        self.pads.batched_positions = np.array([f.pads[n][1] for n in names], dtype=np.float32)
+        if len(f.fingers) == len(names):
+            self.links.points = np.concatenate([f.fingers[:, 0:2], f.fingers[:, 1:3]]).astype(np.float32)
+        elif self.links.visible:
+            self.links.visible = False  # a recording keeps the pads' poses, not the links
+        if all(n in f.pads for n in names):
+            self.pads.batched_wxyzs = np.array([f.pads[n][0] for n in names], dtype=np.float32)
+            self.pads.batched_positions = np.array([f.pads[n][1] for n in names], dtype=np.float32)
         if f.slipped != self._slipped:
             self._slipped = f.slipped
             self.pads.batched_colors = np.array([SLIPPED_COLOR if n.startswith(tuple(f.slipped)) else PAD_COLOR
@@ -119,13 +138,13 @@ class SceneView:
             if self.creases is not None:
                 self.creases.remove()
                 self._handles.remove(self.creases)
-            self.creases = s.add_line_segments("/sheet/creases", f.creases, CREASE_COLOR, thickness=0.004)
+            self.creases = s.add_line_segments(f"{self.root}/sheet/creases", f.creases, CREASE_COLOR, thickness=0.004)
             self._handles.append(self.creases)
             self._crease_count = len(f.creases)
         elif self.creases is not None:
             self.creases.points = f.creases
         seen = f" (the camera sees {f.seen_shape})" if f.seen_shape and f.seen_shape != f.shape else ""
-        text = f"shape {f.shape}{seen} · {f.phase}" + (" · CREASED" if len(f.creases) else "") + (
+        text = f"{self.title}shape {f.shape}{seen} · {f.phase}" + (" · CREASED" if len(f.creases) else "") + (
             " · SLIPPED" if f.slipped else "")
         if text != self.label.text:
             self.label.text = text
@@ -137,7 +156,7 @@ class SceneView:
             seen = bool(f.marker_found[edges == edge].all())
             h = self.splines.get(edge)
             if h is None:
-                h = self.scene.add_spline_catmull_rom(f"/vision/spline/{edge}", pts, thickness=0.003,
+                h = self.scene.add_spline_catmull_rom(f"{self.root}/vision/spline/{edge}", pts, thickness=0.003,
                                                       color=SPLINE_COLOR)
                 self.splines[edge] = h
                 self._handles.append(h)

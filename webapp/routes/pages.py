@@ -20,9 +20,15 @@ def _landing() -> str:
 
 
 @lru_cache(maxsize=1)
-def _viser_page() -> str:
-    html = (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text(encoding="utf-8")
-    return html.replace("<title>Viser</title>", "<title>paperviz · live</title>", 1)
+def _viser_html() -> str:
+    return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text(encoding="utf-8")
+
+
+def viser_page(title: str, head: str = "") -> str:
+    """viser's client page titled `title`, with `head` (e.g. a script) first in its <head>,
+    so it runs before viser's own module reads the page's address."""
+    html = _viser_html().replace("<title>Viser</title>", f"<title>{title}</title>", 1)
+    return html.replace("<head>", "<head>" + head, 1) if head else html
 
 
 @router.get("/", response_class=HTMLResponse, summary="What paperviz is, and where to go")
@@ -32,4 +38,4 @@ def landing() -> HTMLResponse:
 
 @router.get("/live", response_class=HTMLResponse, summary="The live demo (a simulation of your own)")
 def live_page() -> HTMLResponse:
-    return HTMLResponse(_viser_page())
+    return HTMLResponse(viser_page("paperviz · live"))

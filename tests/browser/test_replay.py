@@ -1,0 +1,124 @@
+"""The replay page in a real browser: a shipped session scrubbed to its trigger, side by side
+with a simulation and with a robot's recording, and the link that reopens a view."""
+
+from __future__ import annotations
+
+import time
+from urllib.parse import unquote
+
+from tests.browser.live_page import (
+    canvas_variance,
+    choose_containing,
+    markdown,
+    set_number,
+    shown_time,
+    wait_for,
+)
+
+A = "one-handed-A4-vision"
+ROBOT = "robot-one-handed-A4-synthetic"
+
+
+def opened(page) -> None:
+    page.get_by_role("button", name="Open").wait_for(timeout=60_000)
+
+
+def image_src(page, n: int) -> str:
+    """The address of the n-th camera image of the side panel (0: A's, 1: B's): a new image
+    is a new blob address."""
+    srcs = [s for s in page.locator("img").evaluate_all("els => els.map(e => e.src)") if s.startswith("blob:")]
+    return srcs[n] if len(srcs) > n else ""
+
+
+def test_a_shipped_session_scrubbed_to_its_trigger_shows_that_moment(server, pages):
+    page = pages(server.url + "/replay")
+    opened(page)
+    choose_containing(page, "A", "one-handed A4 vision")
+    page.get_by_role("button", name="Open").click()
+    wait_for(lambda: shown_time(markdown(page, "A ")) is not None, timeout_s=60)
+    first = image_src(page, 0)
+    page.get_by_role("button", name="Go to A's trigger").click()
+    wait_for(lambda: shown_time(markdown(page, "A ")) == 1.392, timeout_s=30)
+    status = markdown(page, "A ")
+    assert "phase swing-down" in status and "shape E" in status, status
+    wait_for(lambda: image_src(page, 0) not in ("", first), timeout_s=20)  # the camera frame of that moment
+    set_number(page, "Time (s)", 0.5)  # scrub by the timeline
+    wait_for(lambda: shown_time(markdown(page, "A ")) == 0.5, timeout_s=30)
+    assert "phase grasp" in markdown(page, "A ") or "phase swing-up" in markdown(page, "A ")
+    assert page.errors == []
+
+
+def _both_advance(page) -> tuple[float, float]:
+    """A's and B's shown times, read in one go (the page updates both in one message)."""
+    texts = page.locator("p").evaluate_all("els => els.map(e => e.innerText)")
+    ta = next((shown_time(t) for t in texts if t.startswith("A ")), None)
+    tb = next((shown_time(t) for t in texts if t.startswith("B ")), None)
+    assert ta is not None and tb is not None
+    return ta, tb
+
+
+def test_side_by_side_with_a_simulation_one_clock_drives_both(server, pages):
+    page = pages(server.url + "/replay")
+    opened(page)
+    choose_containing(page, "A", "one-handed A4 vision")
+    choose_containing(page, "Compare with", "a simulation")
+    page.get_by_role("button", name="Open").click()
+    wait_for(lambda: "the simulation" in markdown(page, "A:"), timeout_s=120)
+    wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=30)
+    plot_before = page.locator("canvas").nth(1).screenshot()
+    page.get_by_role("button", name="Play").click()
+    first = _both_advance(page)
+    time.sleep(2.0)
+    later = _both_advance(page)
+    assert later[0] > first[0] and later[1] > first[1]  # one clock, both moving
+    assert abs((later[1] - later[0]) - (first[1] - first[0])) < 1e-6  # at the same pace
+    assert "B's trigger comes" in markdown(page, "B's trigger")
+    assert page.locator("canvas").nth(1).screenshot() != plot_before  # the comparison plot is drawn
+    assert canvas_variance(page) > 50
+    assert page.errors == []
+
+
+def test_side_by_side_with_a_robots_recording_aligned_at_the_trigger(server, pages):
+    page = pages(server.url + f"/replay?a={A}&b={ROBOT}&align=trigger&t=1.392")
+    opened(page)
+    wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=60)
+    a, b = markdown(page, "A "), markdown(page, "B ")
+    assert shown_time(a) == 1.392 and "synthetic robot" in b
+    assert abs(shown_time(b) - 1.396) < 0.003  # its own trigger (found in its camera's bends)
+    assert "ms" in markdown(page, "B's trigger")
+    wait_for(lambda: image_src(page, 1) != "", timeout_s=20)  # the robot's camera frame shows
+    assert page.errors == []
+
+
+def test_the_link_reopens_the_same_view(server, pages):
+    page = pages(server.url + f"/replay?a={A}&b=two-handed-A4-vision&t=1.39&align=trigger")
+    opened(page)
+    wait_for(lambda: shown_time(markdown(page, "A ")) == 1.39, timeout_s=60)
+    link = markdown(page, "Link to this view:")
+    assert f"a={A}" in unquote(link) and "b=two-handed-A4-vision" in link and "align=trigger" in link
+    assert "t=1.390" in link
+    b_time = shown_time(markdown(page, "B "))
+    again = pages(server.url + link.split("`")[-2] if "`" in link else server.url + link.split(": ", 1)[1].strip())
+    opened(again)
+    wait_for(lambda: shown_time(markdown(again, "A ")) == 1.39, timeout_s=60)
+    assert shown_time(markdown(again, "B ")) == b_time
+
+
+def test_keys_play_and_step_and_export_gives_a_png(server, pages):
+    page = pages(server.url + f"/replay?a={A}&t=1.0")
+    opened(page)
+    wait_for(lambda: shown_time(markdown(page, "A ")) == 1.0, timeout_s=60)
+    page.get_by_text("paperviz · replay").first.click()  # the page has the focus, not a text field
+    page.keyboard.press("ArrowRight")
+    wait_for(lambda: shown_time(markdown(page, "A ")) == 1.002, timeout_s=20)
+    page.keyboard.press("ArrowLeft")
+    page.keyboard.press("ArrowLeft")
+    wait_for(lambda: shown_time(markdown(page, "A ")) == 0.998, timeout_s=20)
+    page.keyboard.press("Space")
+    wait_for(lambda: (shown_time(markdown(page, "A ")) or 0) > 1.05, timeout_s=30)
+    page.keyboard.press("Space")
+    with page.expect_download(timeout=60_000) as download:
+        page.get_by_role("button", name="Export PNG").click()
+    path = download.value.path()
+    assert download.value.suggested_filename.endswith(".png")
+    assert open(path, "rb").read(8) == b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,141 @@
+"""Recorded sessions: list, upload, read (summary, camera frames, series, the log), delete."""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import math
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Depends, File, HTTPException, Query, Request, UploadFile
+from fastapi.responses import FileResponse, JSONResponse, Response
+from starlette.concurrency import run_in_threadpool
+
+from paperviz.log.decode import DECODERS, series
+from paperviz.log.errors import LogError
+from webapp.sessions import Session, SessionStore, UploadRefused
+
+router = APIRouter(prefix="/api/sessions", tags=["sessions"])
+FORMATS = {"jpeg": "image/jpeg", "png": "image/png"}
+SERIES_TOPICS = tuple(t for t in DECODERS if t != "/camera/image")  # frames: /frame
+
+
+def store(request: Request) -> SessionStore:
+    return request.app.state.sessions
+
+
+StoreDep = Annotated[SessionStore, Depends(store)]
+
+
+def _found(sessions: SessionStore, session_id: str) -> Session:
+    s = sessions.get(session_id)
+    if s is None:
+        raise HTTPException(404, f"no session has the id {session_id!r}")
+    return s
+
+
+@router.get("", summary="Every recording: the shipped samples, runs and uploads")
+def list_sessions(sessions: StoreDep,
+                  operation: Literal["two-handed", "one-handed"] | None = None,
+                  outcome: Literal["success", "failure", "unknown"] | None = None,
+                  source: Literal["simulator", "hardware"] | None = None) -> dict:
+    """Summaries (operation, paper, trigger, outcome, duration, source, topics…), each with its
+    `id`; the filters keep only the sessions that match."""
+    def keep(s: Session) -> bool:
+        d = s.summary
+        won = "unknown" if d.success is None else "success" if d.success else "failure"
+        return ((operation is None or d.operation == operation) and (source is None or d.source == source)
+                and (outcome is None or outcome == won))
+    return {"sessions": [s.to_dict() for s in sessions.list(keep)]}
+
+
+@router.post("", status_code=201, summary="Upload a recording (.mcap; a raw rosbag2 is converted)",
+             responses={400: {"description": "not an MCAP, damaged, or a bag that cannot be converted"},
+                        403: {"description": "uploads are turned off"},
+                        413: {"description": "over the size limit"}})
+async def upload(request: Request, sessions: StoreDep, file: UploadFile = File(...)) -> dict:
+    if not request.app.state.settings.allow_uploads:
+        raise HTTPException(403, "uploads are turned off on this server")
+    try:
+        s = await run_in_threadpool(sessions.add_upload, file.file, file.filename or "")
+    except UploadRefused as err:
+        status = 413 if err.__class__.__name__ == "UploadTooLarge" else 400
+        raise HTTPException(status, str(err))
+    return s.to_dict()
+
+
+@router.get("/{session_id}", summary="One session's summary", responses={404: {"description": "no such session"}})
+def get_session(session_id: str, sessions: StoreDep) -> dict:
+    return _found(sessions, session_id).to_dict()
+
+
+@router.get("/{session_id}/log.mcap", response_class=FileResponse, summary="The session's MCAP file",
+            responses={200: {"content": {"application/octet-stream": {}}}, 404: {"description": "no such session"}})
+def get_log(session_id: str, sessions: StoreDep) -> FileResponse:
+    s = _found(sessions, session_id)
+    return FileResponse(s.path, media_type="application/octet-stream", filename=f"{s.id}.mcap")
+
+
+@router.get("/{session_id}/frame", summary="The camera frame nearest a time, as the camera stored it",
+            responses={200: {"content": {"image/jpeg": {}, "image/png": {}}}, 404: {"description": "no session or no frames"}})
+def get_frame(session_id: str, sessions: StoreDep,
+              t: Annotated[float, Query(description="time in seconds (of the recording)", allow_inf_nan=False)]) -> Response:
+    s = _found(sessions, session_id)
+    reader = sessions.reader(s)
+    try:
+        before = reader.at(t, ["/camera/image"]).get("/camera/image")
+        after = next(iter(reader.messages("/camera/image", start_s=t)), None)
+    except LogError as err:
+        raise HTTPException(422, f"the session's file is damaged here: {err}")
+    candidates = [m for m in (before, after) if m is not None]
+    if not candidates:
+        raise HTTPException(404, f"session {s.id!r} has no camera frames")
+    m = min(candidates, key=lambda m: abs(m.time_s - t))
+    try:
+        data = m.data
+        pixels = base64.b64decode(data["data"], validate=True)
+        media = FORMATS[data["format"]]
+    except (LogError, KeyError, TypeError, binascii.Error):
+        raise HTTPException(422, f"the camera frame at {m.time_s:.3f} s cannot be read")
+    return Response(pixels, media_type=media, headers={"X-Frame-Time": f"{m.time_s:.6f}"})
+
+
+@router.get("/{session_id}/series", summary="A topic's data over a time range, as JSON arrays",
+            responses={404: {"description": "no such session"}, 422: {"description": "a bad topic or range"}})
+def get_series(session_id: str, sessions: StoreDep,
+               topic: Annotated[str, Query(description="one of " + ", ".join(SERIES_TOPICS))],
+               start: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+               end: Annotated[float | None, Query(allow_inf_nan=False)] = None) -> JSONResponse:
+    if topic not in SERIES_TOPICS:
+        raise HTTPException(422, f"topic must be one of {', '.join(SERIES_TOPICS)}")
+    if start is not None and end is not None and end < start:
+        raise HTTPException(422, "end must not be before start")
+    s = _found(sessions, session_id)
+    try:
+        data = series(sessions.reader(s), topic, start, end)
+    except LogError as err:
+        raise HTTPException(422, f"the session's file cannot be read there: {err}")
+    return JSONResponse(_json_safe(data))
+
+
+@router.delete("/{session_id}", status_code=204, summary="Delete a run or an upload (never a shipped sample)",
+               responses={403: {"description": "deleting is off, or a shipped sample"}, 404: {"description": "no such session"}})
+def delete_session(session_id: str, request: Request, sessions: StoreDep) -> Response:
+    s = _found(sessions, session_id)
+    if not request.app.state.settings.allow_delete:
+        raise HTTPException(403, "deleting sessions is turned off on this server")
+    if s.kind == "sample":
+        raise HTTPException(403, "the shipped samples cannot be deleted")
+    sessions.delete(s)
+    return Response(status_code=204)
+
+
+def _json_safe(value):
+    """NaN and infinities become null (JSON has neither)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
