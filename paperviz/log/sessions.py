@@ -187,7 +187,10 @@ def _labelled(s: SessionSummary) -> SessionSummary:
     parts = []
     what = " ".join(x for x in (s.operation, s.paper) if x)
     if s.source == "hardware":
-        parts.append(("synthetic robot log" if s.synthetic else "robot log") + (f" ({what})" if what else ""))
+        raw = s.profile == "ros2"  # a robot's bag itself, not yet converted for replay
+        kind = ("synthetic " if s.synthetic else "") + ("robot bag" if raw else "robot log")
+        details = "; ".join(x for x in ("ROS 2" if raw else "", what) if x)
+        parts.append(kind + (f" ({details})" if details else ""))
     elif s.source == "simulator":
         parts.append(" ".join(x for x in (what or "trial", s.trigger) if x))
     else:

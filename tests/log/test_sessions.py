@@ -87,3 +87,17 @@ def test_session_summary_lists_it_from_the_metadata_alone(name, monkeypatch):
         assert list(s.shape_sequence[-len(tail):]) == tail
     assert s.indexed and not s.recovered and 2.0 < s.duration_s < 3.0
     assert s.label.startswith(f"{scenario} {paper} {trigger} · {'success' if success else 'failure'}")
+
+
+def test_every_file_in_sessions_is_listed():
+    from paperviz.log.sessions import summarize
+
+    files = sorted(SESSIONS.glob("*.mcap"))
+    assert {p.name for p in files} >= set(EXPECTED)
+    for path in files:
+        s = summarize(path)
+        assert s.indexed and not s.recovered and s.label, path.name
+        if s.profile == "ros2":  # a robot's bag shipped as it was recorded
+            assert s.source == "hardware" and s.label.startswith(("robot bag", "synthetic robot bag")), s.label
+        else:
+            assert s.source == "simulator" and s.outcome_from == "metadata", path.name
