@@ -122,3 +122,18 @@ def test_keys_play_and_step_and_export_gives_a_png(server, pages):
     path = download.value.path()
     assert download.value.suggested_filename.endswith(".png")
     assert open(path, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_hardware_path_a_robots_bag_beside_a_simulation_of_it(server, pages):
+    """The shipped robot bag (a raw rosbag2) converts on opening and plays beside a
+    simulation with the parameters its label gives, aligned at the trigger."""
+    page = pages(server.url + f"/replay?a={ROBOT}&b=sim&align=trigger&t=1.39")
+    opened(page)
+    wait_for(lambda: "the simulation" in markdown(page, "A:"), timeout_s=120)
+    wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=30)
+    ta, tb = _both_advance(page)
+    assert ta == 1.39 and abs(tb - 1.386) < 0.01  # the simulation's trigger (1.392 s) against the bag's (1.396 s)
+    gap = markdown(page, "B's trigger")
+    assert "ms before" in gap or "ms after" in gap
+    wait_for(lambda: image_src(page, 0) != "" and image_src(page, 1) != "", timeout_s=20)
+    assert page.errors == []
