@@ -203,7 +203,7 @@ class TrialRecorder:
                                 "outline_color": GREEN if found else RED})
             if e.fit is not None and e.fit.is_valid:
                 pts = [{"x": float(u * k), "y": float(v * k)} for u, v in sample_spline(e.fit.points).tolist()]
-                lines.append({"timestamp": time_of(ns), "type": 2, "points": pts, "outline_color": BLUE,
+                lines.append({"timestamp": time_of(ns), "type": 3, "points": pts, "outline_color": BLUE,
                               "outline_colors": [], "fill_color": CLEAR, "thickness": 2.0})
         return {"circles": circles, "points": lines, "texts": []}
 

@@ -227,3 +227,9 @@ def test_the_writer_adds_metadata_records_once_per_name(tmp_path):
         records = {m.name: m.metadata for m in reader.iter_metadata()}
     assert indexed == ["paperviz.trial", "paperviz.outcome"]
     assert records["paperviz.outcome"] == {"success": "true", "frames": "3"}  # strings kept, the rest JSON
+
+
+def test_the_spline_is_an_open_line_strip_as_foxglove_draws_it(recorded):
+    path, _, _ = recorded
+    notes = next(iter(LogReader(path).messages("/camera/annotations", start_s=1.0))).data
+    assert notes["points"] and all(p["type"] == 3 for p in notes["points"])  # LINE_STRIP, not 2 (LINE_LOOP: closed)
