@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	@echo "Installing paperviz and what it needs into $(VENV) (the first time takes a few minutes)…"
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	@$(PIP) install --upgrade pip
-	@$(PIP) install -e '.[test]'
+	@$(PIP) install -e '.[test,cluster]'
 	@touch $(STAMP)
 	@echo "Installed."
 

@@ -77,6 +77,33 @@ def _exit(code: int, message: str) -> NoReturn:
     raise typer.Exit(code)
 
 
+CLUSTER_HELP = ("Run the trials as Ray tasks on a cluster: ray://HOST:PORT (a head's client port), auto (the "
+                "cluster this machine is in) or local[:N] (a Ray instance here); default: local processes. Also "
+                "PAPERVIZ_CLUSTER. Needs paperviz[cluster] (docs/cluster.md).")
+
+
+@contextlib.contextmanager
+def _executor(cluster: Optional[str], workers: int, console: Console, quiet: bool):
+    """The executor of a sweep's trials (paperviz.cluster.open_executor); a bad --cluster or
+    PAPERVIZ_CLUSTER exits 2, a missing Ray or an unreachable cluster 1."""
+    from paperviz.cluster import ClusterAddressError, ClusterError, RayExecutor, open_executor, resolve_cluster
+
+    try:
+        address = resolve_cluster(cluster)
+    except ClusterAddressError as err:
+        where = "--cluster" if cluster is not None else "PAPERVIZ_CLUSTER"
+        _exit(USAGE_EXIT, f"{where}: {err}")
+    try:
+        stack = contextlib.ExitStack()
+        pool = stack.enter_context(open_executor(address, workers or None))
+    except ClusterError as err:
+        _exit(FAILED_EXIT, str(err))
+    with stack:
+        if isinstance(pool, RayExecutor) and not quiet:
+            console.print(f"trials as Ray tasks on {address} ({pool.cpus()} CPUs)", highlight=False)
+        yield pool
+
+
 def _fail(err: Exception) -> NoReturn:
     """A library error: a bad value (InvalidParameter) exits 2, anything else 1."""
     from paperviz.errors import InvalidParameter
@@ -327,6 +354,7 @@ def experiment(
     plot_path: Optional[str] = typer.Option(None, "--plot", metavar="PATH", help="Write a bar chart here (.png, "
                                             ".pdf, .svg, …: a format matplotlib writes) in a folder that exists."),
     workers: int = typer.Option(0, help="Processes (0: every core)."),
+    cluster: Optional[str] = typer.Option(None, "--cluster", metavar="ray://HOST:PORT|auto", help=CLUSTER_HELP),
 ) -> None:
     """Success rate with the vision trigger against fixed timing, beside the seed paper's."""
     from rich.progress import Progress
@@ -342,13 +370,14 @@ def experiment(
     if plot_path is not None:
         _checked("--plot", plot_path, check_plot_path)
     console = stdout_console()
-    if as_json:
-        outcomes = run_experiment(trials, seed_n, workers=workers or None, operations=ops)
-    else:
-        with Progress(console=console) as bar:
-            task = bar.add_task("trials", total=len(MODES) * len(ops) * trials)
-            outcomes = run_experiment(trials, seed_n, workers=workers or None, operations=ops,
-                                      progress=lambda done, total: bar.update(task, completed=done))
+    with _executor(cluster, workers, console, as_json) as pool:
+        if as_json:
+            outcomes = run_experiment(trials, seed_n, operations=ops, executor=pool)
+        else:
+            with Progress(console=console) as bar:
+                task = bar.add_task("trials", total=len(MODES) * len(ops) * trials)
+                outcomes = run_experiment(trials, seed_n, operations=ops, executor=pool,
+                                          progress=lambda done, total: bar.update(task, completed=done))
     summary = summarise(outcomes)
     if plot_path:
         plot(summary, plot_path)
@@ -442,6 +471,7 @@ def window(
     plot_path: Optional[str] = typer.Option(None, "--plot", metavar="PATH", help="Write the outcome against the "
                                             "offset here (.png, .pdf, .svg, …) in a folder that exists."),
     workers: int = typer.Option(0, help="Processes (0: every core)."),
+    cluster: Optional[str] = typer.Option(None, "--cluster", metavar="ray://HOST:PORT|auto", help=CLUSTER_HELP),
 ) -> None:
     """The switching window: the trial with each straight-edge switch forced early or late.
 
@@ -475,13 +505,14 @@ def window(
     console = stdout_console()
     config = options.to_config()
     try:
-        if as_json:
-            scan = scan_window(config, grid, workers=workers or None)
-        else:
-            with Progress(console=console) as bar:
-                task = bar.add_task("trials", total=None)
-                scan = scan_window(config, grid, workers=workers or None,
-                                   progress=lambda done, total: bar.update(task, completed=done, total=total))
+        with _executor(cluster, workers, console, as_json) as pool:
+            if as_json:
+                scan = scan_window(config, grid, executor=pool)
+            else:
+                with Progress(console=console) as bar:
+                    task = bar.add_task("trials", total=None)
+                    scan = scan_window(config, grid, executor=pool,
+                                       progress=lambda done, total: bar.update(task, completed=done, total=total))
         if plot_path:
             plot_window(scan, plot_path)
     except PaperVizError as err:

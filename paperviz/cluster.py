@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import socket
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from types import ModuleType
@@ -108,6 +109,19 @@ class InlineExecutor(Executor):
             future.set_exception(e)
         return future
 
+    def map(self, fn: Callable[..., Any], *iterables: Any, timeout: float | None = None,
+            chunksize: int = 1, **_: Any) -> Iterator[Any]:
+        """Lazily, one call per item asked for (Executor.map would run them all first)."""
+        return map(fn, *iterables)
+
+
+def local_executor(workers: int | None = None) -> Executor:
+    """workers processes (default every core); 1 → an InlineExecutor."""
+    n = workers or os.cpu_count() or 1
+    if n < 1:
+        raise ClusterError(f"workers={workers!r}: must be ≥ 1")
+    return InlineExecutor() if n == 1 else ProcessPoolExecutor(max_workers=n)
+
 
 def _call(fn: Callable[..., Any], args: tuple, kwargs: dict) -> Any:
     return fn(*args, **kwargs)
@@ -178,6 +192,14 @@ def _unwrapped(future: Future, ray: ModuleType) -> Future:
     return out
 
 
+def _probe(address: str, host: str, port: int, timeout_s: float = 5.0) -> None:
+    """Fail in seconds, not after Ray Client's 30 s of retries, when nothing listens there."""
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as e:
+        raise ClusterUnreachable(address, e) from e
+
+
 @contextlib.contextmanager
 def connect(cluster: str, *, import_ray: Callable[[], ModuleType] = _import_ray) -> Iterator[ModuleType]:
     """Ray, connected to `cluster` (a resolve_cluster form) for the block; disconnected after
@@ -189,23 +211,23 @@ def connect(cluster: str, *, import_ray: Callable[[], ModuleType] = _import_ray)
         ray = import_ray()
     except ImportError as e:
         raise RayNotInstalled(cluster, e) from e
+    url = _RAY_URL.match(cluster)
+    if url:
+        _probe(cluster, url["host"].strip("[]"), int(url["port"]))
     if ray.is_initialized():
         yield ray
         return
     m = _LOCAL.match(cluster)
-    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                              "configure_logging": True, "logging_level": "WARNING"}
-    if m:
-        kwargs["num_cpus"] = int(m["n"]) if m["n"] else (os.cpu_count() or 1)
+    if m:  # address="local": a new instance even when `ray start` runs on this machine
+        kwargs: dict[str, Any] = {"address": "local", "num_cpus": int(m["n"]) if m["n"] else (os.cpu_count() or 1),
+                                  "include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
+    elif url:  # Ray Client: what else ray.init is given would be passed to the cluster's own
+        kwargs = {"address": cluster}
     else:
         kwargs = {"address": cluster, "log_to_driver": False, "logging_level": "WARNING"}
     try:
         ray.init(**kwargs)
-    except ConnectionError as e:
-        raise ClusterUnreachable(cluster, e) from e
-    except Exception as e:  # noqa: BLE001  (Ray raises several kinds for an address with no cluster)
-        if isinstance(e, PaperVizError):
-            raise
+    except Exception as e:  # noqa: BLE001  (ConnectionError, RuntimeError, …: Ray raises several kinds)
         raise ClusterUnreachable(cluster, e) from e
     try:
         yield ray
@@ -225,11 +247,7 @@ def open_executor(cluster: str | None = None, workers: int | None = None, *,
     Raises ClusterAddressError, RayNotInstalled, ClusterUnreachable."""
     address = resolve_cluster(cluster)
     if address is None:
-        n = workers or os.cpu_count() or 1
-        if n < 1:
-            raise ClusterError(f"workers={workers!r}: must be ≥ 1")
-        pool: Executor = InlineExecutor() if n == 1 else ProcessPoolExecutor(max_workers=n)
-        with pool:
+        with local_executor(workers) as pool:
             yield pool
         return
     with connect(address, import_ray=import_ray) as ray:

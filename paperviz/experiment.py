@@ -9,20 +9,23 @@ program's: tuned once, on the nominal A4 trial, as the seed paper's would have b
 
 Every magnitude below comes with its source; the table in docs/experiment.md collects them.
 Deterministic: a seed gives the draws (the two operations' from their own streams), and each
-trial's own seed comes from them; the result does not depend on how many workers run it.
+trial's own seed comes from them; the result does not depend on how many workers run it,
+nor on whether they are local processes or Ray tasks on a cluster (paperviz.cluster).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from paperviz.cluster import local_executor
 from paperviz.errors import InvalidParameter, PaperVizError
 from paperviz.trial import TrialConfig, TrialResult, run_trial
 
@@ -222,26 +225,22 @@ def operations_of(name: str) -> tuple[str, ...]:
 
 def run_experiment(
     trials: int, seed: int, *, workers: int | None = None, progress: Callable[[int, int], None] | None = None,
-    operations: Sequence[str] = ("one-handed",),
+    operations: Sequence[str] = ("one-handed",), executor: Executor | None = None,
 ) -> list[Outcome]:
-    """Run every draw of each operation in both modes on `workers` processes (default: every
-    core); the outcomes in a fixed order (operation, draw, mode), whatever the workers."""
+    """Run every draw of each operation in both modes on executor (from
+    paperviz.cluster.open_executor: local processes or a Ray cluster), or else on `workers`
+    local processes (default: every core; 1: in this process); the outcomes in a fixed order
+    (operation, draw, mode), whatever runs them."""
     jobs = [(d, m) for op in operations for d in draws(trials, seed, op) for m in MODES]
-    # The longest first keeps both cores busy to the end; the order of the results is kept.
+    # The longest first keeps every core busy to the end; the order of the results is kept.
     order = sorted(range(len(jobs)), key=lambda k: (jobs[k][1] == "open-loop", k))
-    workers = workers or os.cpu_count() or 1
     results: list[Outcome | None] = [None] * len(jobs)
-    if workers == 1:
-        for done, k in enumerate(order):
-            results[k] = _run_one(jobs[k])
+    with contextlib.ExitStack() as stack:
+        pool = executor if executor is not None else stack.enter_context(local_executor(workers))
+        for done, (k, out) in enumerate(zip(order, pool.map(_run_one, [jobs[k] for k in order]))):
+            results[k] = out
             if progress:
                 progress(done + 1, len(jobs))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for done, (k, out) in enumerate(zip(order, pool.map(_run_one, [jobs[k] for k in order], chunksize=1))):
-                results[k] = out
-                if progress:
-                    progress(done + 1, len(jobs))
     return [r for r in results if r is not None]
 
 
