@@ -25,7 +25,9 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import signal
 import socket
+import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from types import ModuleType
@@ -200,20 +202,29 @@ def _probe(address: str, host: str, port: int, timeout_s: float = 5.0) -> None:
         raise ClusterUnreachable(address, e) from e
 
 
+def check(cluster: str, *, import_ray: Callable[[], ModuleType] = _import_ray) -> ModuleType:
+    """Ray, if `cluster` could be used, without connecting: its form, Ray importable, and for
+    ray://HOST:PORT something listening there (a server checks this before it starts)."""
+    address = resolve_cluster(cluster) or ""
+    if not address:
+        raise ClusterAddressError(address, "empty")
+    try:
+        ray = import_ray()
+    except ImportError as e:
+        raise RayNotInstalled(address, e) from e
+    url = _RAY_URL.match(address)
+    if url:
+        _probe(address, url["host"].strip("[]"), int(url["port"]))
+    return ray
+
+
 @contextlib.contextmanager
 def connect(cluster: str, *, import_ray: Callable[[], ModuleType] = _import_ray) -> Iterator[ModuleType]:
     """Ray, connected to `cluster` (a resolve_cluster form) for the block; disconnected after
     unless it was connected already (then that connection is used and left as it was)."""
+    ray = check(cluster, import_ray=import_ray)
     cluster = resolve_cluster(cluster) or ""
-    if not cluster:
-        raise ClusterAddressError(cluster, "empty")
-    try:
-        ray = import_ray()
-    except ImportError as e:
-        raise RayNotInstalled(cluster, e) from e
     url = _RAY_URL.match(cluster)
-    if url:
-        _probe(cluster, url["host"].strip("[]"), int(url["port"]))
     if ray.is_initialized():
         yield ray
         return
@@ -225,10 +236,16 @@ def connect(cluster: str, *, import_ray: Callable[[], ModuleType] = _import_ray)
         kwargs = {"address": cluster}
     else:
         kwargs = {"address": cluster, "log_to_driver": False, "logging_level": "WARNING"}
+    # ray.init replaces SIGTERM's handler with a bare sys.exit; one already set (a server's
+    # graceful shutdown) is put back, the default is left to Ray's (which still cleans up).
+    before = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else None
     try:
         ray.init(**kwargs)
     except Exception as e:  # noqa: BLE001  (ConnectionError, RuntimeError, …: Ray raises several kinds)
         raise ClusterUnreachable(cluster, e) from e
+    finally:
+        if before not in (None, signal.SIG_DFL):
+            signal.signal(signal.SIGTERM, before)
     try:
         yield ray
     finally:

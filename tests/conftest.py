@@ -20,3 +20,13 @@ def shared_data() -> Path:
         if folder.is_dir():
             return folder.resolve()
     pytest.fail(f"the shared data folder is not at {' or '.join(map(str, candidates))}: set PAPERVIZ_SHARED_DATA to it")
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """Ray connected to a fresh local instance of 2 CPUs for the module (its own processes,
+    not local_mode), shut down after; skipped where Ray is not installed (CI installs it)."""
+    ray = pytest.importorskip("ray")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
+    yield ray
+    ray.shutdown()

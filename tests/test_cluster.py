@@ -23,7 +23,7 @@ from paperviz.cluster import (
     open_executor,
     resolve_cluster,
 )
-from paperviz.experiment import run_experiment, summarise
+from paperviz.experiment import MODES, run_experiment, summarise
 from paperviz.trial import TrialConfig
 from paperviz.window import Grid, scan_window
 
@@ -113,16 +113,7 @@ def test_the_cli_names_a_bad_environment_variable(monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def ray_instance():
-    """One Ray instance for the module: its own processes (not local_mode), 2 CPUs."""
-    ray = pytest.importorskip("ray")
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="WARNING")
-    yield ray
-    ray.shutdown()
-
-
-@pytest.fixture(scope="module")
-def cluster(ray_instance):
+def cluster(local_ray):
     with open_executor("local:2") as pool:
         yield pool
 
@@ -139,12 +130,12 @@ def test_ray_futures_are_concurrent_futures_and_errors_arrive_as_raised(cluster)
     assert os.getpid() not in pids  # Ray's worker processes, not threads of this one
 
 
-def test_a_shut_down_executor_refuses_work(ray_instance):
+def test_a_shut_down_executor_refuses_work(local_ray):
     with open_executor("local:2") as pool:
         pool.submit(operator.add, 1, 1).result(timeout=60)
     with pytest.raises(RuntimeError, match="shut-down"):
         pool.submit(operator.add, 1, 1)
-    assert ray_instance.is_initialized()  # a connection it did not make is left as it was
+    assert local_ray.is_initialized()  # a connection it did not make is left as it was
 
 
 def test_an_experiment_on_ray_equals_the_local_run_field_by_field(cluster):
@@ -152,11 +143,12 @@ def test_an_experiment_on_ray_equals_the_local_run_field_by_field(cluster):
     on_ray = run_experiment(1, 7, operations=("one-handed", "two-handed"), executor=cluster,
                             progress=lambda d, t: seen.append((d, t)))
     local = run_experiment(1, 7, operations=("one-handed", "two-handed"), workers=2)
-    assert len(on_ray) == len(local) == 4
+    n = 2 * len(MODES)  # one draw of each operation, in every mode
+    assert len(on_ray) == len(local) == n
     for a, b in zip(on_ray, local):
         assert dataclasses.asdict(a) == dataclasses.asdict(b)
     assert summarise(on_ray) == summarise(local)
-    assert seen == [(k, 4) for k in range(1, 5)]  # the progress bar counts every trial
+    assert seen == [(k, n) for k in range(1, n + 1)]  # the progress bar counts every trial
 
 
 def test_a_window_scan_on_ray_equals_the_local_run(cluster):

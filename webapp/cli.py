@@ -44,6 +44,9 @@ def serve(
                                            "Also PAPERVIZ_DATA_DIR."),
     max_simulations: Optional[int] = typer.Option(None, "--max-simulations", help="Simulations at once, live and API "
                                                   "(default: the number of cores). Also PAPERVIZ_MAX_SIMULATIONS."),
+    cluster: Optional[str] = typer.Option(None, "--cluster", help="Run the live demo's simulations as Ray actors on "
+                                          "a cluster: ray://HOST:PORT, auto (the cluster this machine is in) or "
+                                          "local[:N]; the cap becomes its CPUs. Also PAPERVIZ_CLUSTER (docs/cluster.md)."),
 ) -> None:
     """Start the web server: the landing page, the live demo (/live) and the API (/docs), on one port."""
     import logging
@@ -55,7 +58,7 @@ def serve(
     from webapp.main import create_app
 
     given = {k: v for k, v in {"host": host, "port": port, "data_dir": data_dir,
-                                "max_simulations": max_simulations}.items() if v is not None}
+                                "max_simulations": max_simulations, "cluster": cluster}.items() if v is not None}
     try:
         settings = Settings(**given)
     except ValidationError as exc:
@@ -63,6 +66,13 @@ def serve(
             name = "--" + str(e["loc"][0]).replace("_", "-") if e["loc"] else "settings"
             typer.echo(f"error: {name}: {e['msg']}", err=True)
         raise typer.Exit(USAGE_EXIT) from None
+    if settings.cluster is not None:
+        from paperviz.cluster import ClusterError, check
+
+        try:
+            check(settings.cluster)
+        except ClusterError as err:
+            _error(FAILED_EXIT, str(err))
     try:
         sock = bind(settings.host, settings.port)
     except OSError as err:

@@ -18,7 +18,7 @@ class Settings(BaseSettings):
     """host, port: where the server listens (the one port users see); data_dir: where runs and
     uploads are stored and sessions are listed from; max_simulations: how many simulations
     (live tabs and API runs together) may run at once; allowed_origins: the origins browsers
-    may connect from (empty: the server's own)."""
+    may connect from (empty: the server's own); cluster: where simulations run (none: here)."""
 
     model_config = SettingsConfigDict(env_prefix="PAPERVIZ_", extra="forbid")
 
@@ -32,6 +32,15 @@ class Settings(BaseSettings):
     max_upload_mb: float = Field(200.0, gt=0, le=100_000, description="Largest recording an upload may be (MB).")
     allow_uploads: bool = Field(True, description="Whether recordings may be uploaded.")
     allow_delete: bool = Field(True, description="Whether runs and uploads may be deleted (shipped samples never).")
+    cluster: str | None = Field(None, description="A Ray cluster for the live demo's simulations (ray://HOST:PORT, "
+                                "auto, local[:N]); none: local processes. Also PAPERVIZ_CLUSTER.")
+
+    @field_validator("cluster", mode="before")
+    @classmethod
+    def _cluster(cls, value: object) -> object:
+        from paperviz.cluster import resolve_cluster
+
+        return resolve_cluster(value) if isinstance(value, str) else value  # its form; "" → none
 
     @field_validator("allowed_origins", mode="before")
     @classmethod

@@ -2,7 +2,8 @@
 loopback, the live hub, the routes. Nothing here computes anything.
 
 `create_app(settings)` builds the FastAPI app; its lifespan starts the simulation pool (the
-first worker compiles the kernels: /api/health says "warming" until then) and the Viser
+first worker compiles the kernels: /api/health says "warming" until then; with a cluster
+configured, Ray actors on it) and the Viser
 server (bound to 127.0.0.1 on a port the OS picks; browsers reach it only through /live),
 and stops both on shutdown.
 """
@@ -26,7 +27,7 @@ from webapp.replay.views import ReplayViews
 from webapp.routes import health, live, pages, replay, runs, sessions
 from webapp.runs import RunStore
 from webapp.sessions import SessionStore
-from webapp.simulations import Simulations
+from webapp.simulations import open_simulations
 from webapp.upload_limit import UploadLimit
 
 log = logging.getLogger("paperviz.server")
@@ -40,8 +41,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
-        sims = Simulations(settings.max_simulations)
-        sims.start()
+        stack = contextlib.ExitStack()
+        sims = stack.enter_context(open_simulations(settings))
         with contextlib.redirect_stdout(io.StringIO()):  # its banner names a port users must not use
             scene = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         app.state.simulations = sims
@@ -55,7 +56,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.state.replay.close()
             app.state.hub.close()
             scene.stop()
-            sims.close()
+            stack.close()
 
     app = FastAPI(title="paperviz", version=__version__, description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings

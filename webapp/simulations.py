@@ -6,16 +6,25 @@ kernel before it says it is ready; until then the server reports "warming". Work
 reused: one given back clean waits idle for the next simulation (at most cap + 1 processes
 live at once, so a classroom restarting runs costs no new processes); one that died or
 misbehaved is closed and a fresh one replaces it.
+
+With a cluster configured (settings.cluster, PAPERVIZ_CLUSTER) the workers are Ray actors
+on the cluster's workers instead (`webapp.live.actor.RayWorker`, the same interface) and the
+cap is the cluster's CPU count, unless max_simulations is set explicitly.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any, Callable
 
 from webapp.live.worker import SimWorker
+
+if TYPE_CHECKING:
+    from webapp.config import Settings
 
 log = logging.getLogger("paperviz.simulations")
 
@@ -31,12 +40,15 @@ class AtCapacity(Exception):
 
 
 class Simulations:
-    """Hands out worker processes for simulations, never more than cap at once."""
+    """Hands out worker processes for simulations, never more than cap at once.
 
-    def __init__(self, cap: int) -> None:
+    spawn(on_message) makes a worker: a local process (SimWorker) unless told otherwise."""
+
+    def __init__(self, cap: int, spawn: Callable[[Callable[[Any, str, Any], None]], Any] = SimWorker) -> None:
         self.cap = cap
+        self._spawn = spawn
         self._lock = threading.Lock()
-        self._busy: dict[int, tuple[SimWorker, str]] = {}  # pid → (worker, who)
+        self._busy: dict[int, tuple[SimWorker, str]] = {}  # id(worker) → (worker, who)
         self._idle: list[SimWorker] = []  # ready (or warming up) for the next simulation
         self._closed = False
         self.warm = threading.Event()  # the kernels are compiled: a worker said ready
@@ -61,7 +73,7 @@ class Simulations:
         """One idle worker at hand, within cap + 1 processes (call with the lock held)."""
         if self._closed or self._idle or len(self._busy) >= self.cap + 1:
             return
-        self._idle.append(SimWorker(self._idle_message))
+        self._idle.append(self._spawn(self._idle_message))
 
     def _idle_message(self, worker: SimWorker, kind: str, payload: Any) -> None:
         if kind == "ready":
@@ -96,10 +108,10 @@ class Simulations:
             ready = [w for w in self._idle if w.ready.is_set()]
             worker = (ready or self._idle or [None])[0]
             if worker is None:
-                worker = SimWorker(lambda *a: None)
+                worker = self._spawn(lambda *a: None)
             else:
                 self._idle.remove(worker)
-            self._busy[worker.pid] = (worker, who)
+            self._busy[id(worker)] = (worker, who)
         if not worker.ready.wait(timeout_s) or not worker.alive:
             self._discard(worker)
             raise RuntimeError(f"a simulation worker did not start within {timeout_s:.0f} s")
@@ -112,7 +124,7 @@ class Simulations:
         """Give a worker back: kept idle for the next simulation when clean (within cap + 1
         processes), else closed."""
         with self._lock:
-            self._busy.pop(worker.pid, None)
+            self._busy.pop(id(worker), None)
             keep = (clean and worker.alive and not self._closed
                     and len(self._busy) + len(self._idle) < self.cap + 1)
             if keep:
@@ -125,7 +137,7 @@ class Simulations:
 
     def _discard(self, worker: SimWorker) -> None:
         with self._lock:
-            self._busy.pop(worker.pid, None)
+            self._busy.pop(id(worker), None)
         worker.close(timeout_s=1.0)
 
     def wait_warm(self, timeout_s: float) -> bool:
@@ -135,3 +147,27 @@ class Simulations:
         with self._lock:
             return {"running": len(self._busy), "cap": self.cap, "idle": len(self._idle),
                     "warm": self.warm.is_set(), "checked_at": time.time()}
+
+
+@contextlib.contextmanager
+def open_simulations(settings: "Settings") -> Iterator[Simulations]:
+    """The server's pool for its lifetime, started: local processes, or with settings.cluster
+    Ray actors on that cluster (connected for the block; the cap its CPUs unless
+    max_simulations was set)."""
+    with contextlib.ExitStack() as stack:
+        if settings.cluster is None:
+            sims = Simulations(settings.max_simulations)
+        else:
+            from paperviz.cluster import connect
+            from webapp.live.actor import RayWorker, cluster_cpus
+
+            ray = stack.enter_context(connect(settings.cluster))
+            cpus = cluster_cpus(ray)
+            cap = settings.max_simulations if "max_simulations" in settings.model_fields_set else max(1, cpus)
+            log.info("simulations run as Ray actors on %s (%d CPUs)", settings.cluster, cpus)
+            sims = Simulations(cap, spawn=lambda on_message: RayWorker(ray, on_message))
+        sims.start()
+        try:
+            yield sims
+        finally:
+            sims.close()

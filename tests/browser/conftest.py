@@ -43,13 +43,15 @@ def get_json(url: str) -> dict:
 
 
 class Server:
-    def __init__(self, data_dir: Path, max_simulations: int = 2) -> None:
+    def __init__(self, data_dir: Path, max_simulations: int | None = 2, extra: tuple[str, ...] = ()) -> None:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.log = open(data_dir / "server.log", "w")
+        self.log_path = data_dir / "server.log"
+        self.log = open(self.log_path, "w")
+        cap = ("--max-simulations", str(max_simulations)) if max_simulations is not None else ()
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "paperviz.cli", "serve", "--port", str(self.port), "--data-dir", str(data_dir),
-             "--max-simulations", str(max_simulations)], stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
+             *cap, *extra], stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
         end = time.monotonic() + 300
         while time.monotonic() < end:
             try:

@@ -106,6 +106,17 @@ def worker_main(conn) -> None:  # runs in the worker process
                 run = None
 
 
+def deliver(worker: Any, kind: str, payload: Any) -> None:
+    """Hand one message to worker.on_message ("ready" sets worker.ready first); a callback
+    that fails is logged, so it cannot kill the reader that called it."""
+    if kind == "ready":
+        worker.ready.set()
+    try:
+        worker.on_message(worker, kind, payload)
+    except Exception:
+        log.exception("live: handling a %r message failed", kind)
+
+
 class SimWorker:
     """The server's handle on one worker process.
 
@@ -149,17 +160,9 @@ class SimWorker:
                 kind, payload = self._conn.recv()
             except (EOFError, OSError):
                 break
-            if kind == "ready":
-                self.ready.set()
-            try:
-                self.on_message(self, kind, payload)
-            except Exception:  # a bad callback must not kill the reader
-                log.exception("live: handling a %r message failed", kind)
+            deliver(self, kind, payload)
         self.process.join(timeout=5.0)
-        try:
-            self.on_message(self, "exited", self.process.exitcode)
-        except Exception:
-            log.exception("live: handling a worker's exit failed")
+        deliver(self, "exited", self.process.exitcode)
 
     def close(self, timeout_s: float = 2.0) -> None:
         """Ask the process to end; kill it if it does not within timeout_s."""
