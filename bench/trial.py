@@ -31,10 +31,12 @@ def main() -> None:
     args = parser.parse_args()
 
     run_trial(TrialConfig("one-handed", "vision", "A4"))  # compile
+    for scenario in ("one-handed", "two-handed"):  # the predictive mode's sheet-model templates, built once
+        run_trial(TrialConfig(scenario, "predictive", "A4"))  # type: ignore[arg-type]
     runs: dict[str, list[float]] = {}
     for _ in range(max(1, args.repeats)):
         for scenario in ("one-handed", "two-handed"):
-            for mode in ("vision", "open-loop"):
+            for mode in ("vision", "predictive", "open-loop"):
                 r = run_trial(TrialConfig(scenario, mode, "A4"))  # type: ignore[arg-type]
                 runs.setdefault(f"{scenario}/{mode}", []).append(r.rtf)
     rtf = {k: round(statistics.median(v), 3) for k, v in runs.items()}

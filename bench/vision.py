@@ -5,6 +5,12 @@ preset (4 markers on β, 800×600). Frames are rendered once up front; the pipel
 (self-window tracking + spline + curvature + trigger) and the baseline (full-frame
 connected components + the same spline and trigger) then run over them.
 
+The predictive pipeline runs over the frames of a real trial instead: the one-handed A4
+trial with a fingertip over a dot for 200 ms through the switching moment, from its start to
+the end of the push, told of every phase switch as the trial tells it, with the sheet
+model's template built up front (as a trial builds it once). `predictive_hz` is its rate
+over those frames; `predictive_hidden_hz` over the frames in which it predicted a dot.
+
     .venv/bin/python bench/vision.py          # a table
     .venv/bin/python bench/vision.py --json   # one JSON object, last line of stdout
 """
@@ -33,6 +39,27 @@ from paperviz.vision.tracker import ConnectedComponentsTracker  # noqa: E402
 from paperviz.vision.trigger import StraightnessTrigger  # noqa: E402
 
 REPEATS = 3
+# The predictive scene: tests/vision/test_predictive.py's trial.
+HIDDEN = (1.24, 0.20)
+LAST_PHASE = "push"
+
+
+def hidden_dot_frames() -> tuple:
+    """The calibration, template, (time, frame) pairs and phase starts of the hidden-dot trial."""
+    from paperviz.predictive import marker_template
+    from paperviz.trial import Trial, TrialConfig
+
+    config = TrialConfig("one-handed", "predictive", "A4", occlusion=HIDDEN, occluded_marker=1)
+    trial = Trial(config)
+    names = [p.name for p in trial.program.phases]
+    until = names.index(LAST_PHASE)
+    frames = [(f.time_s, f.frame) for f in trial.frames() if f.frame is not None and f.phase in names[:until + 1]]
+    starts = {}
+    for sw in trial.result.switches:
+        i = names.index(sw.phase)
+        if i + 1 < len(names):
+            starts[round(sw.time_s, 6)] = names[i + 1]
+    return trial.setup.calibration, marker_template(config), frames, starts, names[0], trial.pipeline.trigger_settings
 
 
 def scenario_states(preset: str = "one-handed", scenario: str = "swing-fast") -> tuple:
@@ -91,6 +118,30 @@ def main() -> None:
     pipeline_s = min(run_pipeline() for _ in range(REPEATS))
     baseline_s = min(run_baseline() for _ in range(REPEATS))
 
+    from paperviz.vision.predictor import MarkerPredictor
+
+    hidden_cal, template, hidden, starts, first, trigger_settings = hidden_dot_frames()
+
+    def run_predictive() -> tuple[float, float, int]:
+        predictor = MarkerPredictor(template)
+        pipe = VisionPipeline(hidden_cal, trigger_settings=trigger_settings, predictor=predictor)
+        predictor.begin_phase(first, 0.0)
+        predicted, hidden_s, clock = 0, 0.0, time.perf_counter
+        t0 = clock()
+        for t, f in hidden:
+            t1 = clock()
+            guessed = pipe.process(f, t).predicted
+            if guessed:
+                predicted += 1
+                hidden_s += clock() - t1
+            nxt = starts.get(round(t, 6))
+            if nxt is not None:
+                predictor.begin_phase(nxt, t)
+        return (clock() - t0) / len(hidden), hidden_s / max(predicted, 1), predicted
+
+    run_predictive()
+    predictive_s, hidden_frame_s, predicted = min(run_predictive() for _ in range(REPEATS))
+
     out = {
         "pipeline_us": round(pipeline_s * 1e6, 2),
         "pipeline_hz": round(1.0 / pipeline_s, 1),
@@ -98,10 +149,16 @@ def main() -> None:
         "baseline_hz": round(1.0 / baseline_s, 1),
         "render_us": round(render_s * 1e6, 2),
         "render_hz": round(1.0 / render_s, 1),
+        "predictive_us": round(predictive_s * 1e6, 2),
+        "predictive_hz": round(1.0 / predictive_s, 1),
+        "predictive_hidden_us": round(hidden_frame_s * 1e6, 2),
+        "predictive_hidden_hz": round(1.0 / hidden_frame_s, 1),
+        "predictive_frames": len(hidden),
+        "predicted_frames": predicted,
         "frames": len(frames),
         "markers": sum(layout.count for layout in layouts),
         "frame_size": list(camera.frame_shape[::-1]),
-        "targets": {"pipeline_hz": 10_000, "render_hz": 1_000},
+        "targets": {"pipeline_hz": 10_000, "render_hz": 1_000, "predictive_hz": 5_000},
         "baseline": "full-frame threshold + connected components every frame, same spline and trigger",
     }
     if args.json:
@@ -111,6 +168,10 @@ def main() -> None:
     print(f"  pipeline (self-window + spline + trigger): {out['pipeline_us']:8.1f} µs  {out['pipeline_hz']:9.0f} Hz  (target ≥ 10 kHz)")
     print(f"  baseline (full-frame connected comps.)   : {out['baseline_us']:8.1f} µs  {out['baseline_hz']:9.0f} Hz")
     print(f"  render one frame                         : {out['render_us']:8.1f} µs  {out['render_hz']:9.0f} Hz  (target ≥ 1 kHz)")
+    print(f"  predictive, a trial with a dot hidden      : {out['predictive_us']:8.1f} µs  {out['predictive_hz']:9.0f} Hz"
+          f"  (target ≥ 5 kHz; {out['predictive_frames']} frames)")
+    print(f"    the {out['predicted_frames']} frames with a dot predicted : {out['predictive_hidden_us']:8.1f} µs  "
+          f"{out['predictive_hidden_hz']:9.0f} Hz")
 
 
 if __name__ == "__main__":

@@ -29,10 +29,12 @@ from paperviz.cluster import local_executor
 from paperviz.errors import InvalidParameter, PaperVizError
 from paperviz.trial import TrialConfig, TrialResult, run_trial
 
-MODES = ("vision", "open-loop")
+# vision: the seed's camera trigger; predictive: the same, seeing through a lost dot with the
+# sheet model (paperviz/vision/predictor.py); open-loop: fixed timing.
+MODES = ("vision", "predictive", "open-loop")
 OPERATIONS = ("one-handed", "two-handed")
 PAPERS = ("A4", "A5", "B5", "Letter")
-COLOURS = {"vision": "tab:blue", "open-loop": "tab:gray"}
+COLOURS = {"vision": "tab:blue", "predictive": "tab:orange", "open-loop": "tab:gray"}
 
 # The seed paper's result (its "Experiment" section): 30 trials of the one-handed swing-down,
 # 90 % success with the vision trigger, 63.3 % without image processing (fixed timing).
@@ -189,7 +191,7 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
 def seed_figures() -> dict:
     """The seed paper's result beside ours: per mode its successes of 30, rate and Wilson 95 %."""
     out: dict = {"operation": SEED_OPERATION, "trials": SEED_TRIALS}
-    for mode in MODES:
+    for mode in SEED_SUCCESSES:
         k = SEED_SUCCESSES[mode]
         out[mode] = {"successes": k, "success_rate": k / SEED_TRIALS, "ci95": list(wilson_interval(k, SEED_TRIALS))}
     return out
@@ -206,12 +208,14 @@ class Outcome:
     failure: str | None
     switch_errors_s: dict = field(default_factory=dict)
     switch_timing: dict = field(default_factory=dict)
+    predicted_frames: int = 0
 
 
 def _run_one(args: tuple[Draw, str]) -> Outcome:
     draw, mode = args
     r: TrialResult = run_trial(draw.config(mode))
-    return Outcome(draw, mode, r.success, r.failure, dict(r.switch_errors_s), dict(r.switch_timing))
+    return Outcome(draw, mode, r.success, r.failure, dict(r.switch_errors_s), dict(r.switch_timing),
+                   r.predicted_frames)
 
 
 def operations_of(name: str) -> tuple[str, ...]:
@@ -227,7 +231,7 @@ def run_experiment(
     trials: int, seed: int, *, workers: int | None = None, progress: Callable[[int, int], None] | None = None,
     operations: Sequence[str] = ("one-handed",), executor: Executor | None = None,
 ) -> list[Outcome]:
-    """Run every draw of each operation in both modes on executor (from
+    """Run every draw of each operation in every mode on executor (from
     paperviz.cluster.open_executor: local processes or a Ray cluster), or else on `workers`
     local processes (default: every core; 1: in this process); the outcomes in a fixed order
     (operation, draw, mode), whatever runs them."""
@@ -261,6 +265,8 @@ def _mode_summary(mine: list[Outcome]) -> dict:
         if sel:
             by_paper[paper] = sum(o.success for o in sel) / len(sel)
     errors: dict[str, list[float]] = {}
+    hidden = [o for o in mine if o.draw.occlusion is not None]
+    seen = [o for o in mine if o.draw.occlusion is None]
     for o in mine:
         for name, e in o.switch_errors_s.items():
             if e is not None:
@@ -276,6 +282,11 @@ def _mode_summary(mine: list[Outcome]) -> dict:
         # Per named switch: the 5th percentile, median and 95th percentile of switch − truth (ms).
         "switch_error_ms": {name: [round(float(np.percentile(v, q)), 1) for q in (5, 50, 95)]
                             for name, v in sorted(errors.items())},
+        # The draws on which a finger hid a dot, and the others (the predictive mode's target).
+        "occluded": {"trials": len(hidden), "successes": sum(o.success for o in hidden)},
+        "unoccluded": {"trials": len(seen), "successes": sum(o.success for o in seen)},
+        # Camera frames with a hidden dot's position predicted, over all the mode's trials.
+        "predicted_frames": sum(o.predicted_frames for o in mine),
     }
 
 
@@ -338,17 +349,17 @@ def plot(summary: dict, path: str) -> None:
     ops = list(per_op)
     seed = summary.get("seed") or seed_figures()
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(11, 4.2))
-    width = 0.36
+    width = 0.8 / len(MODES)
     x = np.arange(len(ops))
     for j, mode in enumerate(MODES):
         rates = [per_op[op][mode]["success_rate"] for op in ops]
         err = np.array([_errors(per_op[op][mode]["success_rate"], per_op[op][mode]["ci95"]) for op in ops]).T
-        ax0.bar(x + (j - 0.5) * width, rates, width, yerr=err, capsize=5, color=COLOURS[mode],
-                label=f"{mode} (simulated)")
-        if seed.get("operation") in ops:
+        at = x + (j - (len(MODES) - 1) / 2) * width
+        ax0.bar(at, rates, width, yerr=err, capsize=5, color=COLOURS[mode], label=f"{mode} (simulated)")
+        if seed.get("operation") in ops and mode in seed:
             k = ops.index(seed["operation"])
             s = seed[mode]
-            ax0.errorbar([k + (j - 0.5) * width + 0.1], [s["success_rate"]],
+            ax0.errorbar([at[k] + 0.25 * width], [s["success_rate"]],
                          yerr=np.array(_errors(s["success_rate"], s["ci95"]))[:, None], fmt="D", color="black",
                          ecolor="black", capsize=4, markersize=6,
                          label="seed paper, 30 real trials" if j == 0 else None)
@@ -356,7 +367,7 @@ def plot(summary: dict, path: str) -> None:
     ax0.set_ylim(0, 1.05)
     ax0.set_ylabel("success rate")
     trials = per_op[ops[0]][MODES[0]]["trials"]
-    ax0.set_title(f"{trials} draws per operation, each in both modes (95 % Wilson)")
+    ax0.set_title(f"{trials} draws per operation, each in every mode (95 % Wilson)")
     ax0.legend(loc="lower right", fontsize=8)
     px = np.arange(len(PAPERS))
     bars = [(op, mode) for op in ops for mode in MODES]

@@ -54,6 +54,7 @@ from paperviz.paper.hinge import hinge_angles
 from paperviz.paper.model import SheetModel
 from paperviz.vision.markers import MarkerLayout, marker_points
 from paperviz.vision.pipeline import VisionPipeline, VisionResult
+from paperviz.vision.predictor import MarkerPredictor
 from paperviz.vision.render import FrameRenderer, Occluder, exposure_samples, exposure_steps
 from paperviz.vision.trigger import StraightnessTrigger, TriggerSettings
 
@@ -218,6 +219,8 @@ class TrialResult:
     # Each named switch against its on-time window (Trial.timing_window_s): "early",
     # "on time" or "late"; None without a truth moment.
     switch_timing: dict[str, str | None] = field(default_factory=dict)
+    # Predictive mode: the camera frames in which a hidden dot's position was predicted.
+    predicted_frames: int = 0
 
     @property
     def crease(self) -> bool:
@@ -237,6 +240,7 @@ class TrialResult:
             "triggers": {k: {**v, "time_s": round(v["time_s"], 4)} for k, v in self.triggers.items()},
             "switch_errors_s": {k: (None if v is None else round(v, 4)) for k, v in self.switch_errors_s.items()},
             "switch_timing": dict(self.switch_timing),
+            "predicted_frames": self.predicted_frames,
             "crease": self.crease,
             "slip": self.slip,
             "switches": [{"phase": s.phase, "time_s": round(s.time_s, 4), "reason": s.reason} for s in self.switches],
@@ -280,6 +284,12 @@ class _Watch:
         return (self.truth_s is not None and self.ideal_s is not None) or t >= self.until_s
 
 
+def _template(config: TrialConfig, program: Program | None):
+    from paperviz.predictive import marker_template  # it runs trials itself
+
+    return marker_template(config, program)
+
+
 def curled_rest_angles(model: SheetModel, curvature_1_m: float, axis: str = "beta") -> np.ndarray:
     """(H,) hinge rest angles (rad) of the sheet curled to a cylinder of this curvature (1/m;
     + bends the wings toward +z, the top side concave), bending the β edges (curvature along
@@ -317,7 +327,9 @@ class Trial:
             self.state.hinge_rest_angle[:] = curled_rest_angles(model, config.curl_per_m, config.curl_axis)
         self.renderer = FrameRenderer(model, self.camera, self.layouts, setup.render_options, seed=config.seed)
         triggers = TriggerSettings(lead_s=TRIGGER_LEAD_S[config.scenario])
-        self.pipeline = VisionPipeline(setup.calibration, trigger_settings=triggers)
+        # Predictive mode: hidden dots come from the nominal sheet run along the same program.
+        self.predictor = MarkerPredictor(_template(config, program)) if config.trigger == "predictive" else None
+        self.pipeline = VisionPipeline(setup.calibration, trigger_settings=triggers, predictor=self.predictor)
         self.oracle = {layout.edge: StraightnessTrigger(triggers) for layout in self.layouts}
         self.creases = CreaseMonitor(model)
         two = isinstance(self.grip, TwoHandPads)
@@ -341,6 +353,7 @@ class Trial:
         self.trigger_times: dict[str, float] = {}
         self._shapes = ShapeRuns()
         self.frames_seen = 0
+        self.predicted_frames = 0  # camera frames in which a hidden dot's position was predicted
         self._events: list[TrialEvent] = []
         self._last_frame_shape: str | None = None
         self._lost_in: set[str] = set()  # phases waiting for a trigger while vision lost a marker
@@ -402,6 +415,8 @@ class Trial:
         render = self.config.trigger != "open-loop" or keep_frames
         command = runner.targets(state.time_s)
         self._watch_from(state.time_s)
+        if self.predictor is not None:
+            self.predictor.begin_phase(runner.phase.name if runner.phase else None, state.time_s)
         blur = self.config.exposure_s > 0.0
         if blur:
             self._past_q.appendleft(state.particle_q.copy())
@@ -442,13 +457,14 @@ class Trial:
                         frame = self.renderer.render(state.particle_q, occluders)
                     vision = self.pipeline.process(frame, state.time_s)
                     self.frames_seen += 1
+                    self.predicted_frames += vision.predicted
                 elif self.config.occlusion is not None:
                     occluders = self.occluders(state.time_s)
                 straight = self._straight_edges(state.time_s, vision)
                 if self._watching:
                     self._watch_truth(state.time_s, state.particle_q)
             phase = runner.phase
-            if vision is not None and not vision.markers_found and phase is not None and phase.exit.kind == "straight":
+            if vision is not None and vision.markers_lost and phase is not None and phase.exit.kind == "straight":
                 self._lost_in.add(phase.name)
             switch = runner.update(state.time_s, straight)
             if switch is not None:
@@ -456,6 +472,8 @@ class Trial:
                 if switch.phase in self._watching:
                     self._phase_left(switch.phase)
                 self._watch_from(state.time_s)
+                if self.predictor is not None:
+                    self.predictor.begin_phase(runner.phase.name if runner.phase else None, switch.time_s)
             command = command_next if switch is None else runner.targets(t1)
             if at_frame:
                 yield self._snapshot(phase.name if phase else "done", command_next, reached, vision, shape, c,
@@ -467,11 +485,12 @@ class Trial:
     def _straight_edges(self, t: float, vision: VisionResult | None) -> set[str]:
         """Edges the trigger of this trial's mode says went straight at this frame."""
         out: set[str] = set()
-        if self.config.trigger == "vision" and vision is not None:
+        if self.config.trigger in ("vision", "predictive") and vision is not None:
             for edge, ev in vision.triggers:
                 out.add(edge)
+                source = "predictive" if vision.edge(edge).predicted is not None else "vision"
                 self._events.append(TrialEvent(t, "trigger", {"edge": edge, "reason": ev.reason,
-                                                              "bend": float(ev.bend), "source": "vision"}))
+                                                              "bend": float(ev.bend), "source": source}))
         elif self.config.trigger == "oracle":
             for layout in self.layouts:
                 ev = self.oracle[layout.edge].update(t, marker_spline_bend(self.model, self.state.particle_q, layout))
@@ -650,6 +669,7 @@ class Trial:
             triggers=triggers,
             switch_errors_s=errors,
             switch_timing=timing,
+            predicted_frames=self.predicted_frames,
         )
 
     def _switch_errors(self, triggers: dict[str, dict]) -> dict[str, float | None]:

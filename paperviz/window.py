@@ -266,7 +266,7 @@ class WindowScan:
     orientation: str
     grid: Grid
     resolution_s: float
-    vision: dict  # the vision trial: success, failure, shape_sequence
+    vision: dict  # the reference trial: success, failure, shape_sequence, trigger (its mode)
     switches: dict[str, TriggerScan]
     trials: int
     wall_s: float
@@ -347,7 +347,8 @@ def scan_window(config: TrialConfig, grid: Grid | None = None, *, resolution_s: 
                 executor: Executor | None = None, triggers: Sequence[str] | None = None,
                 program: Program | None = None) -> WindowScan:
     """Measure the switching window of every straight trigger of config's trial (see the
-    module docstring). config's trigger mode is ignored (vision, then open-loop); grid:
+    module docstring). The moments come from a trial in config's trigger mode (vision,
+    predictive or oracle; open-loop: vision), the forced switches run in open loop; grid:
     default_grid(config.scenario); workers: processes (default every core, 1 inline);
     executor: an existing pool to use instead; progress(done, total) after every trial
     (the total grows as the refinement goes); triggers: only these (default all);
@@ -361,7 +362,7 @@ def scan_window(config: TrialConfig, grid: Grid | None = None, *, resolution_s: 
     res_steps = max(1, int(round(resolution_s / dt)))
     walk_steps = int(round(WALK_S / dt))
     program = program if program is not None else operation(config.scenario, spec)
-    vision_config = replace(config, trigger="vision")
+    vision_config = replace(config, trigger="vision" if config.trigger == "open-loop" else config.trigger)
     open_config = replace(config, trigger="open-loop")
     workers = workers or os.cpu_count() or 1
     own_pool = executor is None and workers > 1
@@ -441,7 +442,7 @@ def scan_window(config: TrialConfig, grid: Grid | None = None, *, resolution_s: 
         scenario=config.scenario, paper=config.paper, orientation=config.grip_orientation, grid=grid,
         resolution_s=res_steps * dt,
         vision={"success": vision_result.success, "failure": vision_result.failure,
-                "shape_sequence": list(vision_result.shape_sequence)},
+                "shape_sequence": list(vision_result.shape_sequence), "trigger": vision_config.trigger},
         switches=out, trials=jobs.done, wall_s=time.perf_counter() - wall0)
 
 

@@ -121,6 +121,21 @@ def test_summary_counts_failures_timing_and_rates_per_paper():
     assert set(s["operations"]) == {"one-handed"} and s["seed"] == seed_figures()
 
 
+def test_the_summary_sets_the_draws_with_a_hidden_dot_apart():
+    d = [x for x in draws(60, 0) if x.occlusion is not None][:2] + [x for x in draws(60, 0) if x.occlusion is None][:2]
+    outs = [Outcome(d[0], "predictive", True, None, predicted_frames=40),
+            Outcome(d[1], "predictive", True, None, predicted_frames=30),
+            Outcome(d[2], "predictive", False, "crease", predicted_frames=5),
+            Outcome(d[3], "predictive", True, None),
+            Outcome(d[0], "vision", False, "marker-lost"), Outcome(d[1], "vision", False, "marker-lost")]
+    s = summarise(outs)
+    assert s["predictive"]["occluded"] == {"trials": 2, "successes": 2}
+    assert s["predictive"]["unoccluded"] == {"trials": 2, "successes": 1}
+    assert s["predictive"]["predicted_frames"] == 75
+    assert s["vision"]["occluded"] == {"trials": 2, "successes": 0} and s["vision"]["failures"] == {"marker-lost": 2}
+    assert "predictive" in MODES and "predictive" not in s["seed"]  # the seed paper had no such mode
+
+
 def run_json(*args: str) -> dict:
     out = CliRunner().invoke(app, ["experiment", "--json", *args])
     assert out.exit_code == 0, out.output

@@ -52,14 +52,16 @@ class FakeTrials:
     def __init__(self, rules: dict, elapsed: dict, vision_reason: str = "trigger") -> None:
         self.rules, self.elapsed, self.vision_reason = rules, elapsed, vision_reason
         self.offsets: list[dict[str, int]] = []  # every open-loop call: trigger → its offset (ms)
+        self.modes: list[str] = []  # every call's trigger mode
 
     def __call__(self, config: TrialConfig, program: Program):
+        self.modes.append(config.trigger)
         t, switches, failure, offsets = 0.0, [], None, {}
         for p in program.phases:
             d, reason = p.exit.seconds, "duration"
             if p.exit.kind == "straight":
                 name = p.exit.trigger
-                if config.trigger == "vision":
+                if config.trigger != "open-loop":
                     d, reason = self.elapsed[name], self.vision_reason
                 else:
                     d, reason = max(1, math.ceil(p.exit.fallback_s / DT - 1e-6)) * DT, "open-loop"
@@ -78,9 +80,17 @@ class FakeTrials:
 def fake_scan(rules: dict, elapsed: dict, grid: Grid, **kw):
     trials = FakeTrials(rules, elapsed, kw.pop("vision_reason", "trigger"))
     program = fake_program(*rules)
-    scan = scan_window(TrialConfig(scenario="one-handed"), grid, runner=trials, program=program,
-                       workers=kw.pop("workers", 1), **kw)
+    config = TrialConfig(scenario="one-handed", trigger=kw.pop("trigger", "vision"))
+    scan = scan_window(config, grid, runner=trials, program=program, workers=kw.pop("workers", 1), **kw)
     return scan, trials
+
+
+@pytest.mark.parametrize("mode, reference", [("vision", "vision"), ("predictive", "predictive"),
+                                             ("oracle", "oracle"), ("open-loop", "vision")])
+def test_the_moments_come_from_a_trial_in_the_configs_trigger_mode(mode, reference):
+    scan, trials = fake_scan({"t": between(-12, 38)}, {"t": 0.3}, ONE, trigger=mode)
+    assert trials.modes[0] == reference and scan.vision["trigger"] == reference
+    assert set(trials.modes[1:]) == {"open-loop"}  # the forced switches
 
 
 ONE = Grid(-0.20, 0.40, 0.02)

@@ -115,16 +115,20 @@ class Switch:
     reason: str
 
 
-TriggerMode = Literal["vision", "open-loop", "oracle"]
+TriggerMode = Literal["vision", "open-loop", "oracle", "predictive"]
 TRIGGER_MODES: tuple[str, ...] = get_args(TriggerMode)  # every place that lists the modes takes them from here
+TRIGGER_MODES_ALLOWED = ", ".join(f"'{m}'" for m in TRIGGER_MODES[:-1]) + f" or '{TRIGGER_MODES[-1]}'"
+# The modes whose straight exits wait for a trigger (open loop waits for a clock).
+TRIGGERED_MODES = ("vision", "oracle", "predictive")
 
 
 @dataclass
 class ProgramRunner:
     """Steps through a program; tells the current targets and records every switch.
 
-    mode: "vision" and "oracle" end straight-exits on trigger events (from the camera, or
-    from the simulator's ground truth); "open-loop" uses each exit's fallback_s instead.
+    mode: "vision", "predictive" and "oracle" end straight-exits on trigger events (from the
+    camera; from the camera with hidden dots predicted by the sheet model; from the
+    simulator's ground truth); "open-loop" uses each exit's fallback_s instead.
     """
 
     program: Program
@@ -133,11 +137,16 @@ class ProgramRunner:
 
     def __post_init__(self) -> None:
         if self.mode not in TRIGGER_MODES:
-            raise InvalidParameter("trigger", self.mode, "'vision', 'open-loop' or 'oracle'")
+            raise InvalidParameter("trigger", self.mode, TRIGGER_MODES_ALLOWED)
         self._index = 0
         self._start_s = 0.0
         self._from: dict[str, float] = dict(self.program.initial)
         self._current: dict[str, float] = dict(self.program.initial)
+
+    @property
+    def phase_start_s(self) -> float:
+        """When the current phase began (s)."""
+        return self._start_s
 
     @property
     def done(self) -> bool:

@@ -279,7 +279,8 @@ class EdgeBend:
     """One tracked edge in one vision frame. found: (M,) bool per dot; markers_uv: (M, 2)
     float64 in vision pixels; bend (image bend, ≈ rad) and bend_3d (the calibrated 3D
     estimate, rad, what the trigger watches): NaN when not measured; curvature_px: (2,)
-    1/px, NaN when not measured; sign −1, 0 (not measured) or 1."""
+    1/px, NaN when not measured; sign −1, 0 (not measured) or 1; predicted: (M,) bool, the
+    dots the predictive mode predicted (all False in logs without them)."""
 
     edge: str
     found: np.ndarray
@@ -288,6 +289,7 @@ class EdgeBend:
     bend_3d: float
     curvature_px: np.ndarray
     sign: int
+    predicted: np.ndarray | None = None
 
     @property
     def all_found(self) -> bool:
@@ -603,7 +605,13 @@ def edge_curvature(message: LogMessage) -> EdgeCurvature:
         bend = p.number(e.get("bend"), f"{where}.bend", nullable=True)
         bend_3d = p.number(e.get("bend_3d"), f"{where}.bend_3d", nullable=True)
         sign = p.integer(e.get("sign", 0 if math.isnan(bend) else int(math.copysign(1, bend))), f"{where}.sign", -1, 1)
-        edges[name] = EdgeBend(name, np.array(found, dtype=bool), uv, bend, bend_3d, curvature, sign)
+        guessed = e.get("markers_predicted")
+        predicted = np.zeros(len(found), dtype=bool) if guessed is None else np.array(
+            [p.boolean(f, f"{where}.markers_predicted[]") for f in p.list(guessed, f"{where}.markers_predicted")],
+            dtype=bool)
+        if len(predicted) != len(found):
+            raise p.fail(f"{where} has {len(predicted)} predicted flags for {len(found)} markers")
+        edges[name] = EdgeBend(name, np.array(found, dtype=bool), uv, bend, bend_3d, curvature, sign, predicted)
     return EdgeCurvature(message.time_ns, edges, _per_edge(p, d, "true_bend"), _per_edge(p, d, "true_curvature_per_m"))
 
 
@@ -715,7 +723,7 @@ def _js(values: Iterable[float]) -> list[float | None]:
 
 
 def _empty_edge() -> dict:
-    return {"bend_3d": [], "bend": [], "sign": [], "found": [], "markers_found": []}
+    return {"bend_3d": [], "bend": [], "sign": [], "found": [], "markers_found": [], "predicted": []}
 
 
 def _series_curvature(items: list[EdgeCurvature]) -> dict:
@@ -729,6 +737,7 @@ def _series_curvature(items: list[EdgeCurvature]) -> dict:
             col["sign"].append(b.sign if b else None)
             col["found"].append(b.all_found if b else None)
             col["markers_found"].append([bool(f) for f in b.found] if b else None)
+            col["predicted"].append(bool(b.predicted.any()) if b and b.predicted is not None else None)
         out[e] = col
         if any(e in m.edges for m in items):
             out["edges"].append(e)

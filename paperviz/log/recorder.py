@@ -60,6 +60,7 @@ class RecordOptions:
 
 GREEN = {"r": 0.1, "g": 0.85, "b": 0.2, "a": 1.0}
 RED = {"r": 0.95, "g": 0.2, "b": 0.1, "a": 1.0}
+MAGENTA = {"r": 0.86, "g": 0.16, "b": 0.86, "a": 1.0}  # a hidden dot where the predictive mode put it
 BLUE = {"r": 0.2, "g": 0.5, "b": 1.0, "a": 1.0}
 CLEAR = {"r": 0.0, "g": 0.0, "b": 0.0, "a": 0.0}
 # A trial event's kind → (level, name) of its /events log entry.
@@ -197,10 +198,11 @@ class TrialRecorder:
         k = self.options.image_scale
         circles, lines = [], []
         for e in vision.edges:
-            for (u, v), found in zip(e.track.uv, e.track.found):
+            predicted = e.predicted if e.predicted is not None else np.zeros(len(e.track.found), bool)
+            for (u, v), found, guessed in zip(e.uv, e.track.found, predicted):
                 circles.append({"timestamp": time_of(ns), "position": {"x": float(u * k), "y": float(v * k)},
                                 "diameter": 10.0 * k + 4.0, "thickness": 2.0, "fill_color": CLEAR,
-                                "outline_color": GREEN if found else RED})
+                                "outline_color": GREEN if found else MAGENTA if guessed else RED})
             if e.fit is not None and e.fit.is_valid:
                 pts = [{"x": float(u * k), "y": float(v * k)} for u, v in sample_spline(e.fit.points).tolist()]
                 lines.append({"timestamp": time_of(ns), "type": 3, "points": pts, "outline_color": BLUE,

@@ -114,17 +114,23 @@ SHEET_STATE = _object(
     title="paperviz.SheetState",
 )
 
+_EDGE_BEND = {
+    "edge": EDGE,
+    "markers_found": _array(BOOLEAN, description="which of the 4 dots the tracker found"),
+    "markers_uv": _array(_array(NUMBER, minItems=2, maxItems=2),
+                         description="dot centres, px of the vision frame (a predicted dot: where it was predicted)"),
+    "bend": _nullable(NUMBER),
+    "bend_3d": _nullable(NUMBER),
+    "curvature_px": _nullable(_array(NUMBER, minItems=2, maxItems=2)),
+    "sign": {"type": "integer", "enum": [-1, 0, 1]},
+}
 EDGE_CURVATURE = _object(
     {
         "edges": _array(_object({
-            "edge": EDGE,
-            "markers_found": _array(BOOLEAN, description="which of the 4 dots the tracker found"),
-            "markers_uv": _array(_array(NUMBER, minItems=2, maxItems=2), description="dot centres, px of the vision frame"),
-            "bend": _nullable(NUMBER),
-            "bend_3d": _nullable(NUMBER),
-            "curvature_px": _nullable(_array(NUMBER, minItems=2, maxItems=2)),
-            "sign": {"type": "integer", "enum": [-1, 0, 1]},
-        })),
+            **_EDGE_BEND,
+            "markers_predicted": _array(BOOLEAN, description="which dots' positions the predictive mode took from "
+                                        "the sheet model (hidden dots); absent when none was predicted"),
+        }, required=list(_EDGE_BEND))),
         "true_bend": _object({"alpha": NUMBER, "beta": NUMBER}, description="ground-truth bends (rad); simulator only"),
         "true_curvature_per_m": _object({"alpha": NUMBER, "beta": NUMBER}, description="ground-truth mean curvature (1/m)"),
     },

@@ -71,7 +71,7 @@ class RecordingScene:
         edges = self.model.hinge_ids[self.model.fold_hinges[folds, 0], :2] if folds else np.zeros((0, 2), int)
         i = int(np.searchsorted(rec.traces.time_s, t, side="right")) - 1
         found = np.ones(len(markers), dtype=bool)
-        if i >= 0 and rec.config.get("trigger") == "vision":
+        if i >= 0 and rec.config.get("trigger") in ("vision", "predictive"):
             k = 0
             for layout in self.layouts:
                 measured = np.isfinite(rec.traces.seen[layout.edge][i])

@@ -230,7 +230,7 @@ class SceneSetup:
             finger_names=setup.finger_names,
             pad_size_m=(SPONGE_PAD.width_m, SPONGE_PAD.depth_m, SPONGE_PAD.thickness_m),
             phases=tuple(p.name for p in setup.program.phases),
-            watched_edges=tuple(layout.edge for layout in setup.layouts) if setup.config.trigger == "vision" else (),
+            watched_edges=tuple(layout.edge for layout in setup.layouts) if setup.config.trigger in ("vision", "predictive") else (),
             straight_bend_rad=TriggerSettings().straight_bend,
             frame_s=1.0 / setup.config.fps,
             config=asdict(setup.config),

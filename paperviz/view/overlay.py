@@ -1,7 +1,8 @@
 """The camera's view as a person should see it: the frame with what vision found drawn on it.
 
-Found markers get a green ring, lost ones a red ring at their last position, the fitted
-spline of each fully tracked edge a blue line, and the image is scaled down for the
+Found markers get a green ring, lost ones a red ring at their last position (in predictive
+mode, a magenta ring where the sheet model puts a hidden one), the fitted spline of each
+measured edge a blue line, and the image is scaled down for the
 browser and JPEG-encoded.
 """
 
@@ -18,6 +19,7 @@ GREEN = (40, 200, 60)
 RED = (230, 40, 30)
 BLUE = (40, 110, 255)
 AMBER = (250, 170, 20)
+MAGENTA = (220, 40, 220)  # a hidden dot where the predictive mode put it
 
 
 def camera_overlay(frame: np.ndarray, vision: VisionResult | None, scale: float = 0.5) -> np.ndarray:
@@ -37,10 +39,11 @@ def camera_overlay(frame: np.ndarray, vision: VisionResult | None, scale: float 
         if edge.fit is not None and edge.fit.is_valid:
             line = np.round(sample_spline(edge.fit.points) * scale).astype(np.int32)
             cv2.polylines(rgb, [line.reshape(-1, 1, 2)], False, BLUE, 2, cv2.LINE_AA)
-        for (u, v), found in zip(edge.track.uv, edge.track.found):
+        predicted = edge.predicted if edge.predicted is not None else np.zeros(len(edge.track.found), bool)
+        for (u, v), found, guessed in zip(edge.uv, edge.track.found, predicted):
             if np.isfinite(u) and np.isfinite(v):
-                cv2.circle(rgb, (int(round(u * scale)), int(round(v * scale))), radius, GREEN if found else RED, 2,
-                           cv2.LINE_AA)
+                colour = GREEN if found else MAGENTA if guessed else RED
+                cv2.circle(rgb, (int(round(u * scale)), int(round(v * scale))), radius, colour, 2, cv2.LINE_AA)
     if vision.triggers:  # the frame the trigger fired on gets an amber border
         cv2.rectangle(rgb, (1, 1), (rgb.shape[1] - 2, rgb.shape[0] - 2), AMBER, 3)
     return rgb

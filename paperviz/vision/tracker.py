@@ -483,6 +483,7 @@ class _MarkerState:
         self.dv = [0.0] * self.count
         self.found = [True] * self.count
         self.frames_lost = [0] * self.count
+        self.hinted = [False] * self.count  # a lost marker's position is a model's prediction
 
     def finish(self, nu: list[float], nv: list[float], nfound: list[bool], jump: list[float]) -> TrackResult:
         """Apply the order rules to this frame's detections and update the state."""
@@ -593,6 +594,29 @@ class SelfWindowTracker:
     @property
     def settings(self) -> TrackerSettings:
         return self._settings
+
+    def hint(self, i: int, uv: object) -> None:
+        """Lost marker ``i`` should be at ``uv`` (px) now, as a model of the sheet predicts:
+        the next frame searches for it there first, and the other markers leave a dot there
+        to it. Ignored for a marker that is found."""
+        st = self._state
+        if not 0 <= i < st.count or st.found[i]:
+            return
+        u, v = (float(x) for x in np.asarray(uv, dtype=np.float64).reshape(2))
+        if math.isfinite(u) and math.isfinite(v):
+            st.u[i], st.v[i] = u, v
+            st.du[i] = st.dv[i] = 0.0
+            st.hinted[i] = True
+
+    def lose(self, i: int, uv: object) -> None:
+        """Marker ``i``'s dot in the last frame was not its own (it lies too far from where a
+        model of the sheet puts it): the marker is lost again, expected at ``uv`` (px)."""
+        st = self._state
+        if 0 <= i < st.count and st.found[i]:
+            st.found = list(st.found)
+            st.found[i] = False
+            st.frames_lost[i] = 1
+            self.hint(i, uv)
 
     def update(self, frame: np.ndarray) -> TrackResult:
         """Track the markers in one frame.
@@ -775,6 +799,13 @@ class SelfWindowTracker:
         from the guess than half the markers' spacing would be a neighbour's.
         """
         s = self._settings
+        st = self._state
+        if st.hinted[i]:  # a model's prediction (hint) beats interpolating the neighbours
+            # It is within a few px: a self-window there is enough (and as cheap as tracking).
+            st.hinted[i] = False
+            reach = min(s.window_px / 2, 0.5 * _spacing(nu, nv, nfound))
+            hit = self._search_at(frame, st.u[i], st.v[i], reach, nu, nv, nfound, s.window_px)
+            return None if hit is None else (hit, (st.u[i], st.v[i]))
         guesses = []
         by_neighbours = _from_neighbours(i, nu, nv, nfound)
         if by_neighbours is not None:
@@ -798,15 +829,17 @@ class SelfWindowTracker:
         nu: list[float],
         nv: list[float],
         nfound: list[bool],
+        size: int | None = None,
     ) -> tuple[float, float] | None:
-        """The dot nearest (pu, pv), within ``reach`` px, in the ``search_px`` window there,
-        and not another found marker's."""
+        """The dot nearest (pu, pv), within ``reach`` px, in the ``size`` window there (default
+        ``search_px``), and not another found marker's."""
         s = self._settings
+        size = s.search_px if size is None else size
         rows, cols = frame.shape
-        x0 = math.floor(pu + 0.5) - s.search_px // 2
-        y0 = math.floor(pv + 0.5) - s.search_px // 2
-        x1 = min(x0 + s.search_px, cols)
-        y1 = min(y0 + s.search_px, rows)
+        x0 = math.floor(pu + 0.5) - size // 2
+        y0 = math.floor(pv + 0.5) - size // 2
+        x1 = min(x0 + size, cols)
+        y1 = min(y0 + size, rows)
         x0 = max(x0, 0)
         y0 = max(y0, 0)
         if x1 - x0 < 3 or y1 - y0 < 3:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import threading
 
 import pytest
@@ -128,3 +129,20 @@ def test_the_openapi_document_describes_the_run_options(client):
     assert schema["properties"]["seed"]["minimum"] == 0
     assert "/api/runs/{run_id}/log.mcap" in spec["paths"]
     assert client.get("/docs").status_code == 200
+
+
+def test_a_predictive_run_says_how_many_frames_it_predicted_and_logs_them(client, tmp_path):
+    body = {"scenario": "one-handed", "trigger": "predictive", "paper": "A4", "seed": 0,
+            "occlusion": [1.24, 0.2], "occluded_marker": 1}
+    r = client.post("/api/runs", json=body)
+    assert r.status_code == 201, r.text
+    run = r.json()
+    assert run["success"] and run["config"]["trigger"] == "predictive"
+    assert run["predicted_frames"] >= 50  # the hidden dot went on being seen, through the model
+    spec = client.get("/openapi.json").json()
+    assert "predictive" in spec["components"]["schemas"]["RunOptions"]["properties"]["trigger"]["enum"]
+    log = tmp_path / "run.mcap"
+    log.write_bytes(client.get(run["log"]).content)
+    flagged = [m for m in LogReader(log).messages("/vision/curvature")
+               if any(any(e.get("markers_predicted", [])) for e in json.loads(m.raw)["edges"])]
+    assert len(flagged) == run["predicted_frames"]

@@ -16,8 +16,11 @@ LEGEND = """**Shapes** are named after the more curved edge and the way it bulge
 **The trigger** waits for the camera to see the tracked edge go straight: each dot is searched
 for only in a small window around where it was, a cubic spline is fitted through the four, and
 when its bend falls inside the straight band (or crosses zero) the hand switches, a few ms early
-to make up for its motors' lag. *Open loop* switches at fixed times instead; *oracle* feeds the
-same trigger the simulator's true curvature.
+to make up for its motors' lag. *Predictive* does the same, and when a dot is hidden (a finger,
+or the sheet turned edge-on) it takes where the dot should be from a model of the sheet run
+along the hand's moves, fitted to the dots still seen, so the switch still comes on time.
+*Open loop* switches at fixed times instead; *oracle* feeds the same trigger the simulator's
+true curvature.
 
 **Outcomes**
 - *success*: the sheet ends in A and stays there, no crease, no slip.
@@ -31,7 +34,7 @@ same trigger the simulator's true curvature.
   too late (vision's failure, as in the seed paper).
 
 **Colours**: the sheet red where it bulges toward its top side, blue where it caves in, white
-where flat; dots green when found, red when lost; the blue line is the fitted spline; an amber
+where flat; dots green when found, red when lost, magenta where the predictive trigger puts a hidden one; the blue line is the fitted spline; an amber
 frame round the camera image marks the frame the trigger fired on."""
 
 AT_CAP = ("All {cap} simulations are running (one per core, so each keeps its speed). "

@@ -32,6 +32,8 @@ class RunResult(BaseModel):
     trigger_times: dict[str, float] = Field(description="phase → the time (s) its trigger switched it")
     triggers: dict[str, dict[str, Any]] = Field(
         description="the seed's named switches (t; or t1 and t2) → {phase, edge, time_s, reason}")
+    predicted_frames: int = Field(0, description="predictive trigger: the camera frames in which a hidden dot's "
+                                  "position came from the sheet model (0 in the other modes)")
     crease: bool
     slip: bool
     config: dict[str, Any] = Field(description="the trial's parameters")
