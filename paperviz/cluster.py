@@ -23,6 +23,7 @@ cluster as locally for the same seed.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import re
 import signal
@@ -234,6 +235,7 @@ def connect(cluster: str, *, import_ray: Callable[[], ModuleType] = _import_ray)
                                   "include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
     elif url:  # Ray Client: what else ray.init is given would be passed to the cluster's own
         kwargs = {"address": cluster}
+        logging.getLogger("ray.client_builder").setLevel(logging.WARNING)  # its INFO line names ray.init kwargs
     else:
         kwargs = {"address": cluster, "log_to_driver": False, "logging_level": "WARNING"}
     # ray.init replaces SIGTERM's handler with a bare sys.exit; one already set (a server's
