@@ -23,6 +23,7 @@ cluster as locally for the same seed.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import logging
 import os
 import re
@@ -139,18 +140,27 @@ class RayExecutor(Executor):
         self.ray = ray
         self.address = address
         self._remote = ray.remote(num_cpus=num_cpus_per_task, max_retries=0)(_call)
-        self._refs: list = []
+        self._refs: dict[int, Any] = {}  # the tasks not finished yet (a finished one's result is not pinned)
+        self._lock = threading.Lock()
+        self._ids = itertools.count()
         self._closed = False
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
         if self._closed:
             raise RuntimeError("cannot submit to a shut-down RayExecutor")
         ref = self._remote.remote(fn, args, kwargs)
-        self._refs.append(ref)
+        key = next(self._ids)
+        with self._lock:
+            self._refs[key] = ref
         future = ref.future()
+        future.add_done_callback(lambda _, key=key: self._forget(key))
         # A task's failure arrives as RayTaskError wrapping the original; unwrap it so a
         # caller sees the same exception as from a local pool.
         return _unwrapped(future, self.ray)
+
+    def _forget(self, key: int) -> None:
+        with self._lock:
+            self._refs.pop(key, None)
 
     def cpus(self) -> int:
         """The cluster's CPUs (all nodes), as Ray counts them."""
@@ -158,7 +168,8 @@ class RayExecutor(Executor):
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         self._closed = True
-        refs, self._refs = self._refs, []
+        with self._lock:
+            refs, self._refs = list(self._refs.values()), {}
         if cancel_futures:
             for ref in refs:
                 with contextlib.suppress(Exception):

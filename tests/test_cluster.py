@@ -159,3 +159,8 @@ def test_a_window_scan_on_ray_equals_the_local_run(cluster):
     assert on_ray == local
     t2 = on_ray["switches"]["t2"]
     assert t2["outcomes"][t2["offsets_s"].index(0.0)] == "success" and on_ray["trials"] > 10
+
+
+def test_finished_tasks_are_not_kept(cluster):
+    list(cluster.map(operator.neg, range(50)))
+    assert cluster._refs == {}  # a long sweep does not pin every result in Ray's object store
