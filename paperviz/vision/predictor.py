@@ -35,15 +35,18 @@ from paperviz.errors import InvalidParameter
 
 SEARCH_S = 0.08  # template frames matched within this much phase time of the present
 TRACK_SEARCH_S = 0.012  # once matched, within this much of where the match is expected next
-# The match moves on smoothly: from one frame to the next, its phase time advances by about
-# the frame's time (a 2 ms jump costs 1 px², as much as a dot 1 px off; a sheet running 20 %
-# ahead of the model drifts 0.4 ms a frame and pays 0.04 px²), and its image shift changes
-# little (1 px costs 1 px²). With two dots seen, a free match could jump to another part of
-# the swing that fits them as well.
+# The match moves on smoothly: from one frame to the next, its phase time advances as it has
+# been advancing (a sheet ahead of the model runs through the template faster than real
+# time: the pace is learnt, smoothed over a few frames), and a 2 ms jump from there costs
+# 1 px², as much as a dot 1 px off; its image shift changes little (1 px costs 1 px²). With
+# two dots seen, a free match could jump to another part of the swing that fits them as well.
 TAU_PRIOR_PX2_PER_S2 = 2.5e5
 SHIFT_PRIOR = 1.0
+PACE_SMOOTHING = 0.2  # weight of the newest frame in the learnt pace (template s per real s)
+PACE_RANGE = (0.5, 2.0)
 MAX_PREDICT_S = 0.4  # a dot unseen for longer than this is lost, not predicted
-MIN_VISIBLE = 2  # dots that must still be seen to predict the others
+MIN_VISIBLE = 2  # dots that must still be seen to predict the others: where the match starts,
+MIN_VISIBLE_TRACKING = 1  # and once it follows the sheet (one dot anchors the image, the pace the time)
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,7 @@ class _EdgeState:
     offset: np.ndarray  # (M, 2) px: each dot's offset from the matched model when last seen
     tau_s: float | None = None  # the template time matched at the last frame
     shift: np.ndarray | None = None  # (2,) px: the image shift matched then
+    pace: float = 1.0  # template time per real time, as matched lately
     time_s: float | None = None  # that frame's time
     unseen_since: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (M,) s, NaN when seen
 
@@ -102,7 +106,9 @@ class MarkerPredictor:
     commands are the phase's); `update(edge_index, time_s, uv, found)` takes the tracker's
     result for one edge and returns a Prediction, or None when nothing needs predicting
     (every dot found: the model is matched and the offsets refreshed) or nothing can be
-    (too few dots seen, no template for this phase, or a dot unseen for too long).
+    (no template for this phase, a dot unseen for too long, or too few dots seen: two to
+    start a match, one to go on with it, the template's time then moving at the pace the
+    sheet has been going).
     """
 
     def __init__(self, template: MarkerTemplate, markers: int = 4) -> None:
@@ -122,6 +128,7 @@ class MarkerPredictor:
         self._phase_start_s = float(time_s)
         for e in self._edges:
             e.tau_s = e.time_s = e.shift = None
+            e.pace = 1.0
 
     def update(self, edge: int, time_s: float, uv: np.ndarray, found: np.ndarray) -> Prediction | None:
         """uv: (M, 2) the tracker's positions (lost dots at their last); found: (M,) bool."""
@@ -138,7 +145,8 @@ class MarkerPredictor:
             tau, model, shift = self._match(state, phase, edge, time_s, uv, visible, np.zeros_like(state.offset))
             state.offset = uv - model - shift
             return None
-        if len(visible) < MIN_VISIBLE or np.nanmax(time_s - state.unseen_since) > MAX_PREDICT_S:
+        needed = MIN_VISIBLE if state.tau_s is None else MIN_VISIBLE_TRACKING
+        if len(visible) < needed or np.nanmax(time_s - state.unseen_since) > MAX_PREDICT_S:
             return None
         tau, model, shift = self._match(state, phase, edge, time_s, uv, visible, state.offset)
         out = np.where(found[:, None], uv, model + shift + state.offset)
@@ -150,7 +158,7 @@ class MarkerPredictor:
         offsets), near real-time progress; returns (τ, the model's (M, 2) dots at τ, shift)."""
         now = time_s - self._phase_start_s
         tracking = state.tau_s is not None
-        expected = state.tau_s + (time_s - state.time_s) if tracking else now
+        expected = state.tau_s + state.pace * (time_s - state.time_s) if tracking else now
         tau = phase.tau_s
         reach = TRACK_SEARCH_S if tracking else SEARCH_S  # past it the prior costs more than any fit gains
         lo, hi = np.searchsorted(tau, [expected - reach, expected + reach])
@@ -185,5 +193,8 @@ class MarkerPredictor:
             best_shift = (best_shift + SHIFT_PRIOR * state.shift) / (len(visible) + SHIFT_PRIOR)
         else:
             best_shift = best_shift / len(visible)
+        if tracking and time_s > state.time_s:
+            seen_pace = (best_tau - state.tau_s) / (time_s - state.time_s)
+            state.pace = float(np.clip((1 - PACE_SMOOTHING) * state.pace + PACE_SMOOTHING * seen_pace, *PACE_RANGE))
         state.tau_s, state.time_s, state.shift = best_tau, time_s, best_shift
         return best_tau, at, best_shift

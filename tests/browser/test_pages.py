@@ -142,3 +142,17 @@ def test_a_browser_that_stops_reading_stalls_nobody(server, pages):
         assert server.live()["clients"] >= 2  # the frozen one is still connected
     finally:
         frozen.close()
+
+
+def test_the_predictive_trigger_sees_through_a_hidden_dot(server, pages):
+    page = pages(server.url + "/live")
+    connected(page)
+    choose(page, "Trigger", "predictive")
+    page.get_by_label("A finger hides a dot", exact=True).first.check()
+    set_number(page, "Speed ×", 1.0)
+    run(page)
+    wait_for(lambda: "Success" in status(page) or "Failure" in status(page), timeout_s=240)
+    assert "Success" in status(page), status(page)
+    events = page.locator("p, li").filter(has_text="predictive trigger").all_inner_texts()
+    assert any("went straight" in e for e in events), events  # the switch came from the prediction
+    assert page.errors == []

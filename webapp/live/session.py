@@ -113,7 +113,8 @@ class LiveSession:
             self.stiffness = gui.add_slider("Bending stiffness ×", 0.3, 3.0, 0.05, 1.0,
                                             hint="scales the paper's bending rigidity (copy paper ≈ 3×10⁻⁴ N·m)")
             self.trigger = gui.add_dropdown("Trigger", TRIGGER_MODES, initial_value="vision",
-                                            hint="vision: the camera; open-loop: fixed times; oracle: true curvature")
+                                            hint="vision: the camera; predictive: the camera, a hidden dot taken from the sheet "
+                                                 "model; open-loop: fixed times; oracle: true curvature")
             self.noise = gui.add_slider("Camera noise σ", 0.0, 20.0, 0.5, 0.0, hint="grey levels of sensor noise")
             self.occlude = gui.add_checkbox("A finger hides a dot", False,
                                             hint="a fingertip covers one printed dot around the switch")
