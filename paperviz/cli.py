@@ -161,7 +161,7 @@ def _run_option(field: str) -> Any:
 
 @app.callback()
 def _group() -> None:
-    """Subcommands: serve, validate, demo, run, inspect, convert, experiment, window (docs/cli.md)."""
+    """Subcommands: serve, validate, demo, run, inspect, convert, experiment, window, fit (docs/cli.md)."""
 
 
 @app.command()
@@ -243,6 +243,7 @@ def run(
     curl_per_m: Optional[str] = _run_option("curl_per_m"),
     curl_axis: Optional[str] = _run_option("curl_axis"),
     exposure_s: Optional[str] = _run_option("exposure_s"),
+    drag_factor: Optional[str] = _run_option("drag_factor"),
     as_json: bool = typer.Option(False, "--json", help="Print the result as one JSON object (with \"log\": the "
                                  "log's absolute path, when recorded)."),
     record: Optional[str] = typer.Option(None, "--record", metavar="PATH", help="Write the trial's log (MCAP) "
@@ -544,6 +545,91 @@ def window(
                           f"{', '.join(f'{o * 1000:+.0f} ms' for o in t.elsewhere_s)}", highlight=False)
     if plot_path:
         console.print(f"chart: {plot_path}", highlight=False)
+
+
+@app.command()
+def fit(
+    recording: str = typer.Argument(..., help="A recording: a paperviz log, a converted or raw ROS 2 bag."),
+    params: str = typer.Option("bending,drag", "--params", metavar="NAME,…", help="The parameters to fit, a comma "
+                               "list of bending, drag, grip_offset, servo_latency, swing_time, curl."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    plot_path: Optional[str] = typer.Option(None, "--plot", metavar="PATH", help="Write both traces here (.png, "
+                                            ".pdf, .svg, …) in a folder that exists (default: RECORDING-fit.png "
+                                            "in the working directory)."),
+    max_iterations: int = typer.Option(12, "--max-iterations", help="Evaluations of the objective least_squares "
+                                       "may make (each trial of a Jacobian comes on top)."),
+    scan: bool = typer.Option(True, "--scan/--no-scan", help="First scan each parameter coarsely (±1–3 of its "
+                              "scales) and start from the best point (docs/fit.md)."),
+    workers: int = typer.Option(0, help="Processes (0: every core)."),
+    cluster: Optional[str] = typer.Option(None, "--cluster", metavar="ray://HOST:PORT|auto", help=CLUSTER_HELP),
+) -> None:
+    """Fit the simulator to a recording: the parameters whose trial matches its traces and triggers.
+
+    Each candidate trial has the recording's set-up and switches when the recording's hand
+    did; its camera's bends and trigger are compared with the recording's
+    (scipy.optimize.least_squares; docs/fit.md)."""
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from paperviz.errors import InvalidParameter, PaperVizError
+    from paperviz.experiment import check_plot_path
+    from paperviz.fit import PARAMETERS, fit as run_fit, parse_params, plot_fit
+
+    try:
+        names = parse_params(params)
+    except InvalidParameter as err:
+        which = f" ({err.value!r} is not one)" if err.value != params and err.value else ""
+        _exit(USAGE_EXIT, f"--params {_typed(params)}: must be {err.allowed}{which}")
+    if max_iterations < 1:
+        _exit(USAGE_EXIT, f"--max-iterations {max_iterations}: must be an integer ≥ 1")
+    if workers < 0:
+        _exit(USAGE_EXIT, f"--workers {workers}: must be an integer ≥ 0 (0: every core)")
+    plot_to = plot_path if plot_path is not None else f"{Path(recording).stem}-fit.png"
+    _checked("--plot", plot_to, check_plot_path)
+    console = stdout_console()
+    try:
+        with _executor(cluster, workers, console, as_json) as pool:
+            if as_json:
+                result = run_fit(recording, names, executor=pool, max_iterations=max_iterations, scan=scan)
+            else:
+                with Progress(console=console) as bar:
+                    task = bar.add_task("trials", total=None)
+                    result = run_fit(recording, names, executor=pool, max_iterations=max_iterations, scan=scan,
+                                     progress=lambda done, total: bar.update(task, completed=done, total=total))
+        plot_fit(result, plot_to)
+    except PaperVizError as err:
+        _fail(err)
+    plot_abs = str(Path(plot_to).absolute())
+    if as_json:
+        typer.echo(json.dumps({**result.to_dict(), "plot": plot_abs}))
+        return
+    what = "the camera's bends" if result.quantity == "seen" else "the simulator's bends"
+    console.print(f"[bold]{result.label}[/bold] ({result.source}): {what} of the "
+                  f"{', '.join(result.target.edges)} edge(s), {result.target.samples} frames to "
+                  f"{result.target.until_s:.3f} s, switches replayed at "
+                  + (", ".join(f"{s.name} {s.switch_s:.3f} s" for s in result.switches) or "none"), highlight=False)
+    table = Table(title="fitted parameters (start: the simulator's defaults)")
+    for col, justify in (("parameter", "left"), ("field", "left"), ("start", "right"), ("fitted", "right"),
+                         ("± 1 s.e.", "right"), ("unit", "left")):
+        table.add_column(col, justify=justify)
+    for n in result.params:
+        p = PARAMETERS[n]
+        sigma = result.uncertainty[n]
+        table.add_row(n, p.field, f"{result.start[n]:.4g}", f"{result.values[n]:.4g}",
+                      "-" if sigma is None else f"{sigma:.2g}", p.unit or "×")
+    console.print(table)
+    if scan:
+        console.print("least_squares began at the coarse scan's best: "
+                      + ", ".join(f"{n} {v:.4g}" for n, v in result.scanned.items()), highlight=False)
+    for label, r in (("before", result.before), ("after", result.after)):
+        trig = ", ".join(f"{k} {'none within reach' if v is None else f'{v:+.1f} ms'}" for k, v in r.trigger_ms.items())
+        console.print(f"residual {label}: RMS bend {r.rms_rad:.4f} rad"
+                      + (f", trigger {trig}" if trig else "") + f", frames not measured {r.missing}", highlight=False)
+    state = "converged" if result.converged else "not converged"
+    console.print(f"{state}: {result.message} ({result.evaluations} trials, {result.iterations} evaluations of "
+                  f"the objective, {result.wall_s:.1f} s)", highlight=False)
+    console.print(f"plot: {plot_abs}", highlight=False)
 
 
 def _plugged_in() -> None:

@@ -93,6 +93,8 @@ class RunOptions(BaseModel):
     exposure_s: float = Field(0.0, ge=0.0, le=0.02, allow_inf_nan=False, json_schema_extra={"unit": "s"},
                               description="The camera's exposure in s (at most one frame, 1/fps): each frame "
                               "averages the moving sheet over it (motion blur); 0: a still snapshot.")
+    drag_factor: float = Field(1.0, ge=0.25, le=4.0, allow_inf_nan=False, description="Scales the sheet's "
+                               "linear air drag (1: the preset's, 0.1 kg/s per 18 cm square).")
 
     @field_validator("occlusion")
     @classmethod

@@ -39,6 +39,7 @@ HANGING_SETTLE_S = 0.5  # the one-handed calibration pose: the sheet settled thi
 TRIGGER_LEAD_S = {"two-handed": 0.008, "one-handed": 0.004}
 MAX_LATENCY_S = 0.05  # TrialConfig.servo_latency_s at most (a trial's switching window is a few ms)
 MAX_CURL_1_M = 5.0  # |TrialConfig.curl_per_m| at most (a 20 cm radius: far past any flat-lying sheet)
+DRAG_FACTOR_RANGE = (0.25, 4.0)  # TrialConfig.drag_factor: a quarter to four times the preset's air drag
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,8 @@ class TrialConfig:
     every command to the hand; swing_time_factor scales the ramp of the moves that end on a
     straight edge; curl_per_m (signed, + when the top side is concave) curls the sheet's rest
     shape, bending the edge curl_axis names; exposure_s blurs each frame over the sheet's
-    motion during the exposure (0 s: a still snapshot)."""
+    motion during the exposure (0 s: a still snapshot). drag_factor scales the sheet's linear
+    air drag (PaperSpec.drag_kg_s), a parameter `paperviz fit` finds (docs/fit.md)."""
 
     scenario: Scenario = "two-handed"
     trigger: TriggerMode = "vision"
@@ -70,6 +72,7 @@ class TrialConfig:
     curl_per_m: float = 0.0  # the sheet's natural curvature (1/m), + toward the top side (concave up)
     curl_axis: Literal["alpha", "beta"] = "beta"  # which edge the curl bends
     exposure_s: float = 0.0  # the camera's exposure: frames average the sheet over it (motion blur)
+    drag_factor: float = 1.0  # scales the preset's linear air drag (drag_kg_s)
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
@@ -96,6 +99,9 @@ class TrialConfig:
         if not (isinstance(self.exposure_s, (int, float)) and 0.0 <= self.exposure_s <= 1.0 / self.fps + 1e-12):
             raise InvalidParameter("exposure_s", self.exposure_s,
                                    f"an exposure from 0 s to one frame ({1.0 / self.fps:g} s)")
+        lo, hi = DRAG_FACTOR_RANGE
+        if not (isinstance(self.drag_factor, (int, float)) and lo <= self.drag_factor <= hi):
+            raise InvalidParameter("drag_factor", self.drag_factor, f"a factor from {lo:g} to {hi:g}")
 
     @property
     def grip_orientation(self) -> str:
@@ -121,7 +127,8 @@ class TrialConfig:
             spec = spec.with_(bending_model="physical", iterations=1, substeps=0)
         if self.grip_orientation == "long":
             spec = spec.rotated()
-        return spec.with_(bending_rigidity_nm=spec.bending_rigidity_nm * self.stiffness_factor)
+        return spec.with_(bending_rigidity_nm=spec.bending_rigidity_nm * self.stiffness_factor,
+                          drag_kg_s=spec.drag_kg_s * self.drag_factor)
 
 
 def scaled_camera(preset: str, spec: PaperSpec) -> Camera:

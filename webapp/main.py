@@ -24,7 +24,8 @@ from webapp.config import Settings
 from webapp.live.hub import LiveHub
 from webapp.replay.page import ReplayPage
 from webapp.replay.views import ReplayViews
-from webapp.routes import health, live, pages, replay, runs, sessions
+from webapp.fits import FitJobs
+from webapp.routes import fits, health, live, pages, replay, runs, sessions
 from webapp.runs import RunStore
 from webapp.sessions import SessionStore
 from webapp.simulations import open_simulations
@@ -54,6 +55,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             app.state.replay.close()
+            app.state.fits.close()
             app.state.hub.close()
             scene.stop()
             stack.close()
@@ -62,6 +64,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.runs = RunStore(settings.runs_dir)
     app.state.sessions = SessionStore(settings.data_dir, max_upload_bytes=settings.max_upload_bytes)
+    app.state.fits = FitJobs(app.state.sessions, cluster=getattr(settings, "cluster", None))
     # Outermost: an upload over the limit is refused before any of it is read.
     app.add_middleware(UploadLimit, paths=("/api/sessions",), limit_bytes=lambda: settings.max_upload_bytes)
 
@@ -71,6 +74,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return runs.invalid_run(request, exc)
         return await request_validation_exception_handler(request, exc)
 
-    for module in (pages, health, runs, sessions, live, replay):
+    for module in (pages, health, runs, sessions, fits, live, replay):
         app.include_router(module.router)
     return app

@@ -30,7 +30,8 @@ def test_a_json_body_validates_strictly_and_becomes_the_trial_config():
     body = json.loads('{"scenario": "one-handed", "trigger": "open-loop", "paper": "A5", "seed": 7, "fps": 250,'
                       ' "noise_sigma": 4.5, "stiffness_factor": 0.8, "orientation": "short", "grip_offset_m": -0.01,'
                       ' "occlusion": [1.3, 0.1], "occluded_marker": 2, "servo_latency_s": 0.001,'
-                      ' "swing_time_factor": 1.02, "curl_per_m": -0.4, "curl_axis": "alpha", "exposure_s": 0.002}')
+                      ' "swing_time_factor": 1.02, "curl_per_m": -0.4, "curl_axis": "alpha", "exposure_s": 0.002,'
+                      ' "drag_factor": 1.3}')
     config = RunOptions.model_validate(body).to_config()
     assert asdict(config) == {**body, "fps": 250.0, "occlusion": (1.3, 0.1)}
     assert RunOptions.model_validate_json(json.dumps(body)).to_config() == config
@@ -69,7 +70,7 @@ def test_the_choices_are_the_libraries_own():
 
 @pytest.mark.parametrize("field, low, high", [
     ("seed", 0, 2**31 - 1), ("fps", 50.0, 1000.0), ("noise_sigma", 0.0, 50.0), ("stiffness_factor", 0.1, 10.0),
-    ("grip_offset_m", -0.05, 0.05), ("occluded_marker", 0, 3),
+    ("grip_offset_m", -0.05, 0.05), ("occluded_marker", 0, 3), ("drag_factor", 0.25, 4.0),
 ])
 def test_a_range_takes_its_ends_refuses_past_them_and_trial_config_agrees(field, low, high):
     for ok in (low, high):

@@ -8,7 +8,9 @@ a shape change) and a fine offset. It shows each one's camera frame with its dot
 spline, phase and shape, the 3D sheet and pads (simulated recordings) side by side, the
 tracked edge's bend of both on one plot with their difference, the joints, the time between
 the two triggers, and the link that reopens this very view. Space plays and pauses, the
-arrows step a frame.
+arrows step a frame. "Simulate with fitted parameters" fits the simulator to A first
+(webapp/fits.py, paperviz/fit.py: a job on the server, its progress and residuals shown)
+and shows the simulation with the fitted parameters as B.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 import viser
 
 from paperviz.errors import PaperVizError
+from paperviz.fit import DEFAULT_PARAMS, MAX_ITERATIONS, PARAMETERS, FitResult
 from paperviz.log.errors import LogError
 from paperviz.replay.align import anchor_time, anchors
 from paperviz.replay.align import align as align_at
@@ -36,6 +39,7 @@ from paperviz.replay.recording import Recording
 from paperviz.trial_setup import TRIGGER_MODES
 from paperviz.paper.spec import PRESETS
 from webapp.live.scene import SceneView
+from webapp.fits import FitJob, FitsBusy
 from webapp.runs import RunFailed, run_now
 from webapp.simulations import AtCapacity
 
@@ -48,6 +52,8 @@ TICK_S = 1 / 30
 PLOT_EVERY_S = 0.2
 PLOT_POINTS = 400
 NOTHING, SIMULATION = "(nothing)", "a simulation with A's parameters"
+FITTED = "a simulation with fitted parameters"
+FIT_FOLLOW_S = 0.5  # how often the page reads a running fit's progress
 ANY = "any"
 SIDE_M = 0.3  # how far A and B stand from the middle of the 3D view (m)
 BEND_SERIES = (
@@ -92,6 +98,7 @@ class ReplayPage:
         self._image_time = {"a": None, "b": None}
         self._setting_time = False
         self._b_is_sim = False  # B is the simulation made for A (a link says b=sim)
+        self._b_is_fit = False  # B is the simulation with parameters fitted to A (b=fit)
         self._build()
         self._apply_state(state)
         self._thread = threading.Thread(target=self._loop, daemon=True, name="paperviz-replay")
@@ -109,7 +116,7 @@ class ReplayPage:
             self.f_outcome = gui.add_dropdown("Outcome", (ANY, "success", "failure"), initial_value=ANY)
             self.f_source = gui.add_dropdown("Source", (ANY, "simulator", "hardware"), initial_value=ANY)
             self.pick_a = gui.add_dropdown("A", ("(none)",), initial_value="(none)")
-            self.pick_b = gui.add_dropdown("Compare with", (NOTHING, SIMULATION), initial_value=NOTHING)
+            self.pick_b = gui.add_dropdown("Compare with", (NOTHING, SIMULATION, FITTED), initial_value=NOTHING)
             self.open_button = gui.add_button("Open", icon=viser.Icon.PLAYER_PLAY)
             self.upload = gui.add_upload_button("Upload .mcap", icon=viser.Icon.UPLOAD, mime_type=".mcap")
             self.listing = gui.add_markdown("")
@@ -120,6 +127,14 @@ class ReplayPage:
             self.sim_stiffness = gui.add_slider("Bending stiffness ×", 0.3, 3.0, 0.05, 1.0)
             self.sim_seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
             self.sim_button = gui.add_button("Run the simulation", icon=viser.Icon.PLAYER_PLAY)
+        with gui.add_folder("Fit the simulator to A"):
+            gui.add_markdown("Finds the parameters whose simulation matches A's bends and trigger best "
+                             "(docs/fit.md), then shows that simulation as B.")
+            self.fit_boxes = {name: gui.add_checkbox(f"Fit {name}", name in DEFAULT_PARAMS, hint=p.description)
+                              for name, p in PARAMETERS.items()}
+            self.fit_iterations = gui.add_number("Max evaluations", MAX_ITERATIONS, min=1, max=100, step=1)
+            self.fit_button = gui.add_button("Simulate with fitted parameters", icon=viser.Icon.CHART_LINE)
+            self.fit_status = gui.add_markdown("")
         with gui.add_folder("Player") as self.player_folder:
             self.timeline = gui.add_slider("Time (s)", 0.0, 1.0, 0.002, 0.0)
             self.play_button = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="space")
@@ -154,6 +169,7 @@ class ReplayPage:
         self.open_button.on_click(lambda _: self._guard(self.open_selected))
         self.upload.on_upload(lambda e: self._guard(lambda: self._uploaded(e.target.value)))
         self.sim_button.on_click(lambda _: self._guard(self.simulate_b))
+        self.fit_button.on_click(lambda _: self._guard(self.simulate_fitted))
         self.timeline.on_update(lambda _: self._guard(self._scrubbed))
         self.play_button.on_click(lambda _: self._guard(self.toggle_play))
         self.back_button.on_click(lambda _: self._guard(lambda: self.step(-1)))
@@ -207,7 +223,7 @@ class ReplayPage:
         if self.pick_a.value not in labels:
             self.pick_a.value = labels[0]
         self.pick_a.options = labels
-        self.pick_b.options = (NOTHING, SIMULATION, *self._by_label)
+        self.pick_b.options = (NOTHING, SIMULATION, FITTED, *self._by_label)
         rows = ["| recording | kind | source |", "|---|---|---|"]
         for s in sessions[:40]:
             source = (s.summary.source or "?") + (", synthetic" if s.summary.synthetic else "")
@@ -235,12 +251,14 @@ class ReplayPage:
             return
         b = state.get("b")
         sb = None
-        if b and b != "sim":
+        if b == "fit" and state.get("fit"):
+            self._check_fit_boxes(str(state["fit"]))
+        if b and b not in ("sim", "fit"):
             sb = self.store.get(b)
             if sb is None:
                 self._say(f"The link names a second recording that is not here: {b!r}.")
         self.open(sa, sb, align=state.get("align") or "start", offset=_float(state.get("offset"), 0.0),
-                  t=_float(state.get("t"), None), simulate=b == "sim")
+                  t=_float(state.get("t"), None), simulate=b == "sim", fitted=b == "fit")
 
     def open_selected(self) -> None:
         sa = self._by_label.get(self.pick_a.value)
@@ -248,11 +266,11 @@ class ReplayPage:
             self._say("Pick a recording first.")
             return
         choice = self.pick_b.value
-        sb = None if choice in (NOTHING, SIMULATION) else self._by_label.get(choice)
-        self.open(sa, sb, simulate=choice == SIMULATION)
+        sb = None if choice in (NOTHING, SIMULATION, FITTED) else self._by_label.get(choice)
+        self.open(sa, sb, simulate=choice == SIMULATION, fitted=choice == FITTED)
 
     def open(self, sa: "Session", sb: "Session | None", *, align: str = "start", offset: float = 0.0,
-             t: float | None = None, simulate: bool = False) -> None:
+             t: float | None = None, simulate: bool = False, fitted: bool = False) -> None:
         self._say(f"Opening **{sa.summary.label}** …")
         side_a = self._side(sa)
         with self._lock:
@@ -261,7 +279,8 @@ class ReplayPage:
             self.player.set_speed(float(self.speed.value))
         self._show_side(self.scene_a, side_a)
         self.scene_b.clear()
-        self._b_is_sim = False
+        self._b_is_sim = self._b_is_fit = False
+        self.fit_status.content = ""
         if _label(sa) in self.pick_a.options:
             self.pick_a.value = _label(sa)
         self._reset_timeline(side_a.recording)
@@ -270,6 +289,8 @@ class ReplayPage:
             self._set_b(self._side(sb), align, offset)
         elif simulate:
             self.simulate_b(align=align, offset=offset)
+        elif fitted:
+            self.simulate_fitted(align=align, offset=offset, t=t)
         else:
             self._set_alignment_choices()
         if t is not None:
@@ -279,7 +300,7 @@ class ReplayPage:
             self._say(f"**A:** {side_a.recording.label} · **B:** "
                       + ("the simulation with A's parameters: " if self._b_is_sim else "")
                       + f"{self.b.recording.label}. Press **Play** (or space).")
-        elif not simulate:
+        elif not simulate and not fitted:
             self._say(f"**A:** {side_a.recording.label}. Press **Play** (or space).")
 
     def _side(self, session: "Session") -> Side:
@@ -356,24 +377,99 @@ class ReplayPage:
                     stiffness_factor=float(self.sim_stiffness.value), seed=int(self.sim_seed.value))
         config = dataclasses.asdict(trial_config(base))
         self._say("Simulating B with A's parameters …")
-        try:
-            result = run_now(self.app.simulations, self.app.runs, config, who="replay")
-        except AtCapacity as err:
-            self._say(f"Every simulation slot is busy ({err}); try again in a few seconds.")
-            return
-        except RunFailed as err:
-            self._say(f"The simulation could not run: {err}")
-            return
-        session = self.store.get(result["id"])
+        session = self._run_for_b(config, "replay")
         if session is None:
-            self._say("The simulation ran but its log cannot be read.")
             return
         self.refresh_list()
         self._set_b(self._side(session), align or ("trigger" if rec.trigger_s is not None else "start"), offset)
-        self._b_is_sim = True
+        self._b_is_sim, self._b_is_fit = True, False
         self.pick_b.value = SIMULATION
         self._say(f"**A:** {rec.label} · **B:** the simulation with A's parameters: {self.b.recording.label}. "
                   "Press **Play** (or space).")
+
+    def _run_for_b(self, config: dict, who: str, prefix: str = "") -> "Session | None":
+        """A trial of config run to the end on a simulation worker, stored as a run: its
+        session, or None when it could not be had (said on the page, after prefix)."""
+        try:
+            result = run_now(self.app.simulations, self.app.runs, config, who=who)
+        except AtCapacity as err:
+            return self._say_none(f"{prefix}every simulation slot is busy ({err}); try again in a few seconds.")
+        except RunFailed as err:
+            return self._say_none(f"{prefix}the simulation could not run: {err}")
+        session = self.store.get(result["id"])
+        return session if session is not None else self._say_none("The simulation ran but its log cannot be read.")
+
+    def _say_none(self, text: str) -> None:
+        self._say(text[:1].upper() + text[1:])
+
+    def simulate_fitted(self, align: str | None = None, offset: float = 0.0, t: float | None = None) -> None:
+        """B: the simulation with the parameters fitted to A (a fit job on the server, followed
+        here without blocking the page), its values and residuals under "Fit the simulator to A"."""
+        if self.a is None:
+            self._say("Open a recording as A first.")
+            return
+        params = tuple(n for n, box in self.fit_boxes.items() if box.value)
+        if not params:
+            self.fit_status.content = "Tick at least one parameter to fit."
+            return
+        session = self.store.get(self.a.session_id)
+        if session is None:
+            self._say("A is no longer stored here.")
+            return
+        try:
+            job = self.app.fits.start(session, params, int(self.fit_iterations.value))
+        except FitsBusy as err:
+            self.fit_status.content = f"**Not now:** {err}; try again when it is done."
+            return
+        self._say(f"Fitting the simulator to **{self.a.recording.label}** …")
+        self.fit_status.content = f"**Fitting** {', '.join(params)} to A …"
+        threading.Thread(target=self._guard, args=(lambda: self._follow_fit(job, self.a.session_id, align, offset, t),),
+                         daemon=True, name="paperviz-replay-fit").start()
+
+    def _follow_fit(self, job: FitJob, a_id: str, align: str | None, offset: float, t: float | None) -> None:
+        """Show a fit's progress until it ends, then its result and B (unless A changed meanwhile)."""
+        while not job.finished.wait(FIT_FOLLOW_S):
+            if self.closed or self.a is None or self.a.session_id != a_id:
+                return
+            self.fit_status.content = (f"**Fitting** {', '.join(job.params)} to A: {job.done} of about "
+                                       f"{max(job.total, job.done)} trials …")
+        if self.closed or self.a is None or self.a.session_id != a_id:
+            return
+        if job.result is None:
+            self.fit_status.content = f"**The fit did not work:** {job.error}"
+            self._say("The fit did not work (see **Fit the simulator to A**).")
+            return
+        result = job.result
+        self.fit_status.content = fit_summary(result)
+        self._say("Fitted; simulating B with the fitted parameters …")
+        session = self._run_for_b(dataclasses.asdict(result.config), "replay fit", "Fitted, but ")
+        if session is None:
+            return
+        rec = self.a.recording
+        self.refresh_list()
+        self._set_b(self._side(session), align or ("trigger" if rec.trigger_s is not None else "start"), offset)
+        self._b_is_fit, self._b_is_sim = True, False
+        self.pick_b.value = FITTED
+        if t is not None and self.player is not None:
+            self.player.seek(t)
+        self._last_t = None
+        values = ", ".join(f"{n} {v:.3g}" for n, v in result.values.items())
+        self._say(f"**A:** {rec.label} · **B:** the simulation with fitted parameters ({values}; RMS bend "
+                  f"{result.before.rms_rad:.3f} → {result.after.rms_rad:.3f} rad): {self.b.recording.label}. "
+                  "Press **Play** (or space).")
+
+    def _check_fit_boxes(self, names: str) -> None:
+        """Tick the parameters a link names (fit=bending,drag)."""
+        from paperviz.errors import InvalidParameter
+        from paperviz.fit import parse_params
+
+        try:
+            wanted = set(parse_params(names))
+        except InvalidParameter as err:
+            self.fit_status.content = f"The link's fit={names!r} is not a list of parameters: {err.allowed}."
+            return
+        for n, box in self.fit_boxes.items():
+            box.value = n in wanted
 
     # ----------------------------------------------------------------------- the clock
 
@@ -529,7 +625,9 @@ class ReplayPage:
     def link_to(self, t: float) -> str:
         q = {"a": self.a.session_id if self.a else None}
         if self.b is not None:
-            q["b"] = "sim" if self._b_is_sim else self.b.session_id
+            q["b"] = "fit" if self._b_is_fit else "sim" if self._b_is_sim else self.b.session_id
+            if self._b_is_fit:
+                q["fit"] = ",".join(n for n, box in self.fit_boxes.items() if box.value)
             q["align"] = self.align_choice.value
             if abs(float(self.offset.value)) > 1e-9:
                 q["offset"] = f"{float(self.offset.value):.3f}"
@@ -549,6 +647,26 @@ class ReplayPage:
 
     def close(self) -> None:
         self.closed = True
+
+
+def fit_summary(result: FitResult) -> str:
+    """The fitted values and the residual before and after, as the page shows them."""
+    rows = ["| parameter | default | fitted | ± 1 s.e. |", "|---|---|---|---|"]
+    for n in result.params:
+        p, sigma = PARAMETERS[n], result.uncertainty[n]
+        unit = f" {p.unit}" if p.unit else ""
+        rows.append(f"| {n} | {result.start[n]:.4g}{unit} | **{result.values[n]:.4g}**{unit} | "
+                    f"{'—' if sigma is None else f'{sigma:.2g}'} |")
+
+    def residual(r) -> str:
+        trig = "".join(f", trigger {k} {'none' if v is None else f'{v:+.0f} ms'}" for k, v in r.trigger_ms.items())
+        return f"RMS bend {r.rms_rad:.3f} rad{trig}"
+
+    state = "converged" if result.converged else "stopped at the evaluation limit"
+    return (f"**Fitted to A** ({result.evaluations} trials, {result.wall_s:.0f} s, {state}):\n\n" + "\n".join(rows)
+            + f"\n\n**Residual** (A against the simulation with A's switches): before {residual(result.before)}; "
+            f"**after {residual(result.after)}**.\n\nShown as B: the simulation with these parameters, its own "
+            "camera deciding its switches.")
 
 
 def _label(s) -> str:

@@ -27,12 +27,16 @@ POINT_AT_VIEW = """<script>(function () {
             responses={503: {"description": "too many replay pages are open"}})
 def replay_page(request: Request,
                 a: Annotated[str | None, Query(max_length=100, description="a session id for A")] = None,
-                b: Annotated[str | None, Query(max_length=100, description="a session id for B, or sim")] = None,
+                b: Annotated[str | None, Query(max_length=100, description="a session id for B, sim (a simulation "
+                                               "with A's parameters) or fit (with parameters fitted to A)")] = None,
                 t: Annotated[float | None, Query(allow_inf_nan=False, description="time (s) to open at")] = None,
                 align: Annotated[str | None, Query(max_length=60, description="start, trigger, switch:<phase>, "
                                                    "shape:<A–E>")] = None,
-                offset: Annotated[float | None, Query(ge=-10, le=10, allow_inf_nan=False)] = None) -> HTMLResponse:
-    state = {k: v for k, v in {"a": a, "b": b, "t": t, "align": align, "offset": offset}.items() if v is not None}
+                offset: Annotated[float | None, Query(ge=-10, le=10, allow_inf_nan=False)] = None,
+                fit: Annotated[str | None, Query(max_length=100, description="with b=fit: the parameters to fit, "
+                                                 "a comma list (default bending,drag)")] = None) -> HTMLResponse:
+    state = {k: v for k, v in {"a": a, "b": b, "t": t, "align": align, "offset": offset, "fit": fit}.items()
+             if v is not None}
     try:
         token = request.app.state.replay.open(state)
     except TooManyViews as err:
