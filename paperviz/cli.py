@@ -279,6 +279,9 @@ def run(
         console.print(f"  {s.time_s:6.3f} s  end of {s.phase:<11} ({s.reason})")
     console.print(f"crease: {'yes' if result.crease else 'no'}   slip: {'yes' if result.slip else 'no'}   "
                   f"{result.sim_s:.2f} s simulated in {result.wall_s:.2f} s ({result.rtf:.2f}× real time)")
+    if config.trigger == "predictive":
+        console.print(f"predicted: a hidden dot's position came from the sheet model in {result.predicted_frames} "
+                      f"of {result.frames} camera frames")
     if log:
         console.print(f"log: {log}", highlight=False)
 
@@ -357,7 +360,7 @@ def experiment(
     workers: int = typer.Option(0, help="Processes (0: every core)."),
     cluster: Optional[str] = typer.Option(None, "--cluster", metavar="ray://HOST:PORT|auto", help=CLUSTER_HELP),
 ) -> None:
-    """Success rate with the vision trigger against fixed timing, beside the seed paper's."""
+    """Success rate with the vision trigger, with the predictive one and with fixed timing, beside the seed paper's."""
     from rich.progress import Progress
 
     from paperviz.experiment import MODES, check_plot_path, operations_of, plot, run_experiment, summarise
@@ -386,25 +389,29 @@ def experiment(
         typer.echo(json.dumps(summary))
         return
     papers = sorted({p for op in summary["operations"].values() for m in op.values() for p in m["by_paper"]})
-    table = Table(title=f"{trials} randomised trials per operation, each in both modes, seed {seed_n}")
-    for col in ("operation", "mode", "success", "95 % CI", "failures", "off time", *papers):
+    table = Table(title=f"{trials} randomised trials per operation, each in every mode, seed {seed_n}")
+    for col in ("operation", "mode", "success", "95 % CI", "failures", "off time", "dot hidden", *papers):
         table.add_column(col)
     for op, per_mode in summary["operations"].items():
         for mode in MODES:
             m = per_mode[mode]
             fails = ", ".join(f"{k} {v}" for k, v in sorted(m["failures"].items())) or "-"
             off = ", ".join(f"{k} {v}" for k, v in sorted(m["failures_off_time"].items())) or "-"
+            hid = m["occluded"]
+            hidden = f"{hid['successes']} of {hid['trials']}" if hid["trials"] else "-"
             table.add_row(op, mode, f"{m['success_rate']:.1%}", f"{m['ci95'][0]:.0%}–{m['ci95'][1]:.0%}", fails, off,
-                          *[f"{m['by_paper'][p]:.0%}" if p in m["by_paper"] else "-" for p in papers])
+                          hidden, *[f"{m['by_paper'][p]:.0%}" if p in m["by_paper"] else "-" for p in papers])
     s = summary["seed"]
     for mode in MODES:
+        if mode not in s:
+            continue
         sm = s[mode]
         table.add_row(f"seed paper ({s['operation']})", mode, f"{sm['success_rate']:.1%}",
-                      f"{sm['ci95'][0]:.0%}–{sm['ci95'][1]:.0%}", f"{sm['successes']} of {s['trials']}", "",
+                      f"{sm['ci95'][0]:.0%}–{sm['ci95'][1]:.0%}", f"{sm['successes']} of {s['trials']}", "", "",
                       *["" for _ in papers])
     console.print(table)
-    console.print("off time: failures whose switch came early or late, whatever the sheet then did "
-                  "(docs/experiment.md)")
+    console.print("off time: failures whose switch came early or late, whatever the sheet then did; dot hidden: "
+                  "successes on the draws where a finger hid a dot (docs/experiment.md)")
     if plot_path:
         console.print(f"chart: {plot_path}", highlight=False)
 
@@ -462,6 +469,7 @@ def window(
     scenario: Optional[str] = _run_option("scenario"),
     paper: Optional[str] = _run_option("paper"),
     orientation: Optional[str] = _run_option("orientation"),
+    trigger: Optional[str] = _run_option("trigger"),
     from_s: Optional[str] = typer.Option(None, "--from", metavar="SECONDS", help="First offset from the vision "
                                            "trigger, s, ≤ 0 (default: -0.2 one-handed, -0.05 two-handed)."),
     to_s: Optional[str] = typer.Option(None, "--to", metavar="SECONDS", help="Last offset, s, ≥ 0 (default: "
@@ -476,7 +484,8 @@ def window(
 ) -> None:
     """The switching window: the trial with each straight-edge switch forced early or late.
 
-    The trial runs once with the vision trigger; then, for each trigger (t; t1 then t2),
+    The trial runs once with the vision trigger (or --trigger predictive or oracle); then,
+    for each trigger (t; t1 then t2),
     open-loop with the switch forced at the vision moment + each offset of the grid. The
     window is the run of succeeding offsets around 0, its edges refined to 1 ms
     (docs/window.md)."""
@@ -486,7 +495,7 @@ def window(
     from paperviz.experiment import check_plot_path
     from paperviz.window import describe_window, grid_for, outcome_colour, plot_window, scan_window
 
-    options = _run_options({"scenario": scenario, "paper": paper, "orientation": orientation})
+    options = _run_options({"scenario": scenario, "paper": paper, "orientation": orientation, "trigger": trigger})
     given = {"from": from_s, "to": to_s, "step": step_s}
     seconds: dict[str, float | None] = {}
     for name, text in given.items():
@@ -521,8 +530,8 @@ def window(
     if as_json:
         typer.echo(json.dumps(scan.to_dict()))
         return
-    console.print(f"[bold]{scan.scenario}[/bold] on {scan.paper} ({scan.orientation} edge along α): the vision "
-                  f"trial {'succeeds' if scan.vision['success'] else 'fails: ' + str(scan.vision['failure'])} "
+    console.print(f"[bold]{scan.scenario}[/bold] on {scan.paper} ({scan.orientation} edge along α): the "
+                  f"{scan.vision.get('trigger', 'vision')} trial {'succeeds' if scan.vision['success'] else 'fails: ' + str(scan.vision['failure'])} "
                   f"({' → '.join(scan.vision['shape_sequence'])}); {scan.trials} trials in {scan.wall_s:.1f} s",
                   highlight=False)
     for t in scan.switches.values():

@@ -60,7 +60,8 @@ class RunOptions(BaseModel):
         "swings it down and pushes (D→C→E→A).")
     trigger: Trigger = Field(
         "vision", description="What ends the phases that wait for a straight edge: the camera (vision), the "
-        "fixed times of the nominal trial (open-loop), or the simulator's true curvature (oracle, to diagnose).")
+        "camera with hidden dots predicted from the sheet model (predictive), the fixed times of the nominal trial "
+        "(open-loop), or the simulator's true curvature (oracle, to diagnose).")
     paper: Paper = Field("A4", description="The paper preset: paper-sim (the seed paper's 18 cm sheet) or a "
                          "real size.")
     seed: int = Field(0, ge=0, le=SEED_MAX, description="Seed of the trial's randomness (the sheet's small "

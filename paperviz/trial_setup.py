@@ -17,7 +17,7 @@ from typing import Literal
 import numpy as np
 
 from paperviz.control.operations import SCENARIOS, operation
-from paperviz.control.program import TRIGGER_MODES, Program, TriggerMode
+from paperviz.control.program import TRIGGER_MODES, TRIGGER_MODES_ALLOWED, Program, TriggerMode
 from paperviz.errors import InvalidParameter
 from paperviz.hand.grip import OneHandFingers, TwoHandPads
 from paperviz.hand.rig import Rig, rig_preset
@@ -78,7 +78,7 @@ class TrialConfig:
         if self.scenario not in SCENARIOS:
             raise InvalidParameter("scenario", self.scenario, "'two-handed' or 'one-handed'")
         if self.trigger not in TRIGGER_MODES:
-            raise InvalidParameter("trigger", self.trigger, "'vision', 'open-loop' or 'oracle'")
+            raise InvalidParameter("trigger", self.trigger, TRIGGER_MODES_ALLOWED)
         if self.paper not in PRESETS:
             raise InvalidParameter("paper", self.paper, "one of " + ", ".join(PRESETS))
         if not 50.0 <= self.fps <= 1000.0:

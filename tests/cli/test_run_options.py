@@ -93,7 +93,7 @@ def test_one_message_per_field_saying_what_it_takes():
     assert got["seed"] == "must be an integer from 0 to 2147483647"
     assert got["fps"] == "must be a number from 50 to 1000 frames/s"
     assert got["paper"] == "must be one of 'paper-sim', 'A4', 'A5', 'B5', 'Letter'"
-    assert got["trigger"] == "must be one of 'vision', 'open-loop', 'oracle'"
+    assert got["trigger"] == "must be one of 'vision', 'open-loop', 'oracle', 'predictive'"
     assert got["orientation"] == "must be 'short', 'long' or null"
     assert got["occlusion"].startswith("must be [start_s, duration_s] with start_s from 0")
 
