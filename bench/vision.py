@@ -9,7 +9,9 @@ The predictive pipeline runs over the frames of a real trial instead: the one-ha
 trial with a fingertip over a dot for 200 ms through the switching moment, from its start to
 the end of the push, told of every phase switch as the trial tells it, with the sheet
 model's template built up front (as a trial builds it once). `predictive_hz` is its rate
-over those frames; `predictive_hidden_hz` over the frames in which it predicted a dot.
+over those frames; `predictive_hidden_hz` over the frames in which it predicted a dot. The
+baseline, on the same frames: the vision pipeline (`vision_trial_hz`, and `vision_lost_hz`
+over the frames in which it had lost a dot).
 
     .venv/bin/python bench/vision.py          # a table
     .venv/bin/python bench/vision.py --json   # one JSON object, last line of stdout
@@ -139,8 +141,20 @@ def main() -> None:
                 predictor.begin_phase(nxt, t)
         return (clock() - t0) / len(hidden), hidden_s / max(predicted, 1), predicted
 
+    def run_vision_trial() -> tuple[float, float]:
+        pipe = VisionPipeline(hidden_cal, trigger_settings=trigger_settings)
+        lost, lost_s, clock = 0, 0.0, time.perf_counter
+        t0 = clock()
+        for t, f in hidden:
+            t1 = clock()
+            if pipe.process(f, t).markers_lost:
+                lost += 1
+                lost_s += clock() - t1
+        return (clock() - t0) / len(hidden), lost_s / max(lost, 1)
+
     run_predictive()
     predictive_s, hidden_frame_s, predicted = min(run_predictive() for _ in range(REPEATS))
+    vision_trial_s, vision_lost_s = min(run_vision_trial() for _ in range(REPEATS))
 
     out = {
         "pipeline_us": round(pipeline_s * 1e6, 2),
@@ -154,6 +168,10 @@ def main() -> None:
         "predictive_hidden_us": round(hidden_frame_s * 1e6, 2),
         "predictive_hidden_hz": round(1.0 / hidden_frame_s, 1),
         "predictive_frames": len(hidden),
+        "vision_trial_us": round(vision_trial_s * 1e6, 2),
+        "vision_trial_hz": round(1.0 / vision_trial_s, 1),
+        "vision_lost_us": round(vision_lost_s * 1e6, 2),
+        "vision_lost_hz": round(1.0 / vision_lost_s, 1),
         "predicted_frames": predicted,
         "frames": len(frames),
         "markers": sum(layout.count for layout in layouts),
@@ -172,6 +190,8 @@ def main() -> None:
           f"  (target ≥ 5 kHz; {out['predictive_frames']} frames)")
     print(f"    the {out['predicted_frames']} frames with a dot predicted : {out['predictive_hidden_us']:8.1f} µs  "
           f"{out['predictive_hidden_hz']:9.0f} Hz")
+    print(f"  vision on the same trial's frames         : {out['vision_trial_us']:8.1f} µs  {out['vision_trial_hz']:9.0f} Hz"
+          f"  (frames with a dot lost: {out['vision_lost_us']:.1f} µs)")
 
 
 if __name__ == "__main__":

@@ -379,7 +379,7 @@ def plot(summary: dict, path: str) -> None:
     ax1.set_xticks(px, PAPERS)
     ax1.set_ylim(0, 1.05)
     ax1.set_title("by paper size")
-    ax1.legend(fontsize=8)
+    ax1.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.09))  # below: clear of the bars
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

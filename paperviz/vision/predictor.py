@@ -26,6 +26,7 @@ few vectorised numpy operations, tens of µs per frame.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -47,6 +48,12 @@ PACE_RANGE = (0.5, 2.0)
 MAX_PREDICT_S = 0.4  # a dot unseen for longer than this is lost, not predicted
 MIN_VISIBLE = 2  # dots that must still be seen to predict the others: where the match starts,
 MIN_VISIBLE_TRACKING = 1  # and once it follows the sheet (one dot anchors the image, the pace the time)
+# While every dot is seen nothing needs predicting, and matching every frame would cost as
+# much as the tracking: the last frames are kept instead, and matched in order when a dot
+# goes missing (the match, its pace and each dot's offset from them); after a loss the match
+# goes on for a while, in case the dot goes again.
+CATCH_UP_FRAMES = 8
+FOLLOW_AFTER_LOSS_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,8 @@ class _EdgeState:
     tau_s: float | None = None  # the template time matched at the last frame
     shift: np.ndarray | None = None  # (2,) px: the image shift matched then
     pace: float = 1.0  # template time per real time, as matched lately
+    recent: deque = field(default_factory=lambda: deque(maxlen=CATCH_UP_FRAMES))  # (time, uv) all seen
+    lost_s: float = -np.inf  # when a dot was last missing
     time_s: float | None = None  # that frame's time
     unseen_since: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (M,) s, NaN when seen
 
@@ -129,6 +138,7 @@ class MarkerPredictor:
         for e in self._edges:
             e.tau_s = e.time_s = e.shift = None
             e.pace = 1.0
+            e.recent.clear()
 
     def update(self, edge: int, time_s: float, uv: np.ndarray, found: np.ndarray) -> Prediction | None:
         """uv: (M, 2) the tracker's positions (lost dots at their last); found: (M,) bool."""
@@ -142,15 +152,28 @@ class MarkerPredictor:
             return None
         visible = np.flatnonzero(found)
         if found.all():
-            tau, model, shift = self._match(state, phase, edge, time_s, uv, visible, np.zeros_like(state.offset))
-            state.offset = uv - model - shift
+            state.recent.append((time_s, np.array(uv, dtype=float)))
+            if state.tau_s is not None and time_s - state.lost_s <= FOLLOW_AFTER_LOSS_S:
+                self._learn(state, phase, edge, time_s, uv)
+            else:
+                state.tau_s = None  # caught up again from the kept frames at the next loss
             return None
+        state.lost_s = time_s
+        if state.tau_s is None:
+            for t, seen in state.recent:
+                self._learn(state, phase, edge, t, seen)
         needed = MIN_VISIBLE if state.tau_s is None else MIN_VISIBLE_TRACKING
         if len(visible) < needed or np.nanmax(time_s - state.unseen_since) > MAX_PREDICT_S:
             return None
         tau, model, shift = self._match(state, phase, edge, time_s, uv, visible, state.offset)
         out = np.where(found[:, None], uv, model + shift + state.offset)
         return Prediction(out, ~found, tau)
+
+    def _learn(self, state: _EdgeState, phase: PhaseTemplate, edge: int, time_s: float, uv: np.ndarray) -> None:
+        """A frame with every dot seen: the match moves on, and each dot's offset from it."""
+        every = np.arange(len(uv))
+        tau, model, shift = self._match(state, phase, edge, time_s, uv, every, np.zeros_like(state.offset))
+        state.offset = uv - model - shift
 
     def _match(self, state: _EdgeState, phase: PhaseTemplate, edge: int, time_s: float, uv: np.ndarray,
                visible: np.ndarray, offset: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
