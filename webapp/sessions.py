@@ -27,7 +27,9 @@ from pathlib import Path
 from typing import BinaryIO, Callable
 
 from paperviz.errors import PaperVizError
+from paperviz.log.decode import MessageError, check_message
 from paperviz.log.errors import LogError
+from paperviz.log.limits import LimitExceeded
 from paperviz.log.reader import LogReader
 from paperviz.log.sessions import SessionSummary, summarize
 
@@ -236,9 +238,11 @@ class SessionStore:
             raise UploadRefused(f"{name}is not a recording paperviz can read: {_reason(err)}") from None
         if summary.recovered or not summary.indexed:
             raise UploadRefused(f"{name}is damaged or unfinished: {summary.note}")
-        try:  # every chunk read once: its CRC, its compression, its records checked
-            for _ in reader.messages():
-                pass
+        try:  # every chunk read once: its CRC, its compression, its records checked, within the limits
+            for message in reader.messages():
+                check_message(message)
+        except (LimitExceeded, MessageError) as err:
+            raise UploadRefused(f"{name}is refused: {_reason(err)}") from None
         except LogError as err:
             raise UploadRefused(f"{name}is damaged: {_reason(err)}") from None
         if summary.profile == "ros2":

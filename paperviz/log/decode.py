@@ -8,8 +8,9 @@ a time range of one topic as columns (lists, NaN as None), ready for `json.dumps
 from ROS 2 bags (`paperviz convert`: joints, images, maybe curvature without ground truth).
 
 Every payload is checked before it is used: a missing field, a wrong type or shape, bad
-base64, a wrong byte count, an image that does not decode (or declares more than
-MAX_IMAGE_PIXELS) raises MessageError, a LogError naming the topic and the message's time,
+base64, a wrong byte count, JSON past the limits of paperviz.log.limits, an image that does
+not decode (or whose header declares more than MAX_IMAGE_PIXELS or MAX_IMAGE_BYTES) raises
+MessageError, a LogError naming the topic and the message's time,
 never another exception. Units as in docs/log-format.md: metres, radians, seconds; image
 coordinates in pixels of the stored image (EdgeBend.markers_uv: vision pixels).
 """
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import base64
 import binascii
-import json
 import math
 import struct
 from dataclasses import dataclass, field
@@ -29,13 +29,13 @@ import numpy as np
 
 from paperviz.errors import InvalidParameter
 from paperviz.log.errors import LogError
+from paperviz.log.limits import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, JsonPastLimit, loads_bounded, size_text
 from paperviz.log.reader import LogMessage, LogReader
 from paperviz.log.schema import LOG_LEVELS, TOPICS
 
 EDGES = ("alpha", "beta")
 SHAPES = ("A", "B", "C", "D", "E")
 IMAGE_FORMATS = ("jpeg", "png")
-MAX_IMAGE_PIXELS = 1 << 26  # 64 Mpx: a header declaring more is refused before decoding allocates it
 LEVEL_NAMES = {v: k for k, v in LOG_LEVELS.items()}
 
 
@@ -64,7 +64,7 @@ class _Payload:
         if message.encoding != "json":
             raise self.fail(f"it is encoded as {message.encoding!r}, not JSON (convert the bag first)")
         try:
-            self.data = json.loads(message.raw)
+            self.data = loads_bounded(message.raw)
         except (ValueError, RecursionError) as e:  # UnicodeDecodeError is a ValueError
             raise self.fail(f"it is not valid JSON ({' '.join(str(e).split())[:120] or type(e).__name__})") from None
         self.obj(self.data, "the message")
@@ -437,11 +437,16 @@ def _sniff(data: bytes) -> str | None:
     return None
 
 
-def _declared_size(data: bytes, fmt: str) -> tuple[int, int] | None:
-    """(width, height) the image's header declares, None when no header says."""
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 4, 4: 2, 6: 4}  # by colour type (a palette decodes to up to 4)
+
+
+def _declared_size(data: bytes, fmt: str) -> tuple[int, int, int] | None:
+    """(width, height, bytes per pixel decoded) the image's header declares, None when no
+    header says."""
     if fmt == "png":
-        if len(data) >= 24 and data[12:16] == b"IHDR":
-            return struct.unpack(">II", data[16:24])
+        if len(data) >= 26 and data[12:16] == b"IHDR":
+            width, height, depth, colour = struct.unpack(">IIBB", data[16:26])
+            return width, height, _PNG_CHANNELS.get(colour, 4) * (2 if depth == 16 else 1)
         return None
     pos = 2
     while pos + 4 <= len(data):  # JPEG segments: FF marker, then a big-endian length (itself included)
@@ -456,29 +461,40 @@ def _declared_size(data: bytes, fmt: str) -> tuple[int, int] | None:
             continue
         (length,) = struct.unpack(">H", data[pos + 2:pos + 4])
         if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start of frame
-            if pos + 9 > len(data):
+            if pos + 10 > len(data):
                 return None
-            height, width = struct.unpack(">HH", data[pos + 5:pos + 9])
-            return width, height
+            height, width, components = struct.unpack(">HHB", data[pos + 5:pos + 10])
+            return width, height, max(components, 3)  # counted as at least 3 channels (OpenCV gives 1 or 3)
         if marker == 0xDA or length < 2:  # the scan starts (no frame header before it) or garbage
             return None
         pos += 2 + length
     return None
 
 
-def _decode_pixels(p: _Payload, data: bytes, fmt: str) -> np.ndarray:
+def image_problem(data: bytes, fmt: str | None = None) -> str | None:
+    """Why these encoded bytes may not be decoded (not a jpeg or png, not the format given,
+    no readable header, or a header declaring an empty image or one beyond MAX_IMAGE_PIXELS
+    or MAX_IMAGE_BYTES), read from the header alone; None when they may."""
     sniffed = _sniff(data)
     if sniffed is None:
-        raise p.fail(f"its {len(data)} bytes of data are not a jpeg or png image")
-    if sniffed != fmt:
-        raise p.fail(f"its format says {fmt} but the data is a {sniffed} image")
-    size = _declared_size(data, fmt)
+        return f"its {len(data)} bytes of data are not a jpeg or png image"
+    if fmt is not None and sniffed != fmt:
+        return f"its format says {fmt} but the data is a {sniffed} image"
+    size = _declared_size(data, sniffed)
     if size is None:
-        raise p.fail(f"its {fmt} data has no readable image header")
-    width, height = size
-    if width == 0 or height == 0 or width * height > MAX_IMAGE_PIXELS:
-        raise p.fail(f"its {fmt} header declares a {width}×{height} image, which is refused "
-                     f"(empty, or more than {MAX_IMAGE_PIXELS} pixels)")
+        return f"its {sniffed} data has no readable image header"
+    width, height, per_pixel = size
+    if width == 0 or height == 0 or width * height > MAX_IMAGE_PIXELS or width * height * per_pixel > MAX_IMAGE_BYTES:
+        return (f"its {sniffed} header declares a {width}×{height} image ({size_text(width * height * per_pixel)} "
+                f"decoded), which is refused (empty, or beyond the limit of {MAX_IMAGE_PIXELS} pixels "
+                f"(MAX_IMAGE_PIXELS) or {size_text(MAX_IMAGE_BYTES)} (MAX_IMAGE_BYTES))")
+    return None
+
+
+def _decode_pixels(p: _Payload, data: bytes, fmt: str) -> np.ndarray:
+    problem = image_problem(data, fmt)
+    if problem is not None:
+        raise p.fail(problem)
     try:
         pixels = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     except cv2.error as e:
@@ -700,6 +716,28 @@ def decode(message: LogMessage):
     return decoder(message)
 
 
+def check_message(message: LogMessage) -> None:
+    """MessageError when a JSON message passes a limit of paperviz.log.limits (its size,
+    values or nesting) or, on /camera/image, declares an image past MAX_IMAGE_PIXELS or
+    MAX_IMAGE_BYTES; read from its header, no pixel is decoded. What an upload's every
+    message must pass; other encodings (a bag's CDR) are checked when converted."""
+    if message.encoding != "json":
+        return
+    if message.topic != "/camera/image":
+        try:
+            loads_bounded(message.raw)
+        except JsonPastLimit as e:
+            raise MessageError(message, str(e)) from None
+        except ValueError:  # only a limit is refused here: what a foreign log's JSON holds is its own affair
+            pass
+        return
+    p = _Payload(message)
+    fmt = p.string(p.get(p.data, "format", "the message"), "format", choices=IMAGE_FORMATS)
+    problem = image_problem(p.b64(p.get(p.data, "data", "the message"), "data"), fmt)
+    if problem is not None:
+        raise p.fail(problem)
+
+
 def state_at(reader: LogReader, time_s: float, topics: Iterable[str] | None = None) -> dict[str, Any]:
     """The latest message at or before time_s on each paperviz topic (or those given),
     decoded: topic → SheetState, CameraImage, … (topics without one are left out)."""
@@ -846,7 +884,7 @@ def outcome_from_metadata(values: Mapping[str, str], what: str = "the paperviz.o
     d = {}
     for k, v in values.items():
         try:
-            d[k] = json.loads(v)
+            d[k] = loads_bounded(v)
         except (ValueError, TypeError, RecursionError):
             raise fields.fail(f"its value {k!r} is not JSON") from None
     return outcome_from(fields, d, 0)

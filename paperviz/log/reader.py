@@ -11,11 +11,17 @@ Nothing the file declares is believed before it is checked, so damaged input giv
 LogError or a recovered read, never another exception, a hang or a huge allocation:
 - a record's length must fit in what is left of the file (or of its chunk, or of what its
   index says), so a damaged length is refused before anything is read or allocated;
-- a chunk must declare a plausible uncompressed size (≤ 1 GiB and ≤ 1000× its compressed
-  size above 64 MiB), which its zstd frame must agree with, and decompress to exactly that
-  and to its CRC; the summary section must match the footer's CRC;
+- a chunk must declare a plausible uncompressed size (≤ MAX_CHUNK_BYTES, 64 MiB, and
+  ≤ 1000× its compressed size above 16 MiB), which its zstd frame must agree with, and
+  decompress to exactly that (never past it: decompression stops one byte beyond) and to
+  its CRC; the summary section must match the footer's CRC;
 - a field inside a record may not run past the record's end;
-- a scan only moves forward, by at least one record header per step, so it ends.
+- a scan only moves forward, by at least one record header per step, so it ends;
+- what a file may cost is bounded by paperviz.log.limits (a record's size, a chunk's
+  uncompressed size and record count, the summary's size and chunk count, the messages in
+  a file): an indexed file past one is refused with LimitExceeded, naming the record, what
+  it claimed and the limit, before anything of that size is allocated; a scan stops there
+  (recovered, the note says which limit).
 
 Where damage is found: summary() on a file whose footer or summary section is missing or
 damaged falls back to the scan (recovered=True, the note says why and how many messages
@@ -38,7 +44,6 @@ counts the chunks read from the file (decompressed and checked, or refused as da
 from __future__ import annotations
 
 import heapq
-import json
 import math
 import numbers
 import threading
@@ -52,12 +57,13 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
 
 from paperviz.errors import InvalidParameter
 from paperviz.log.errors import LogError
-from paperviz.log.records import (HEAD, MAGIC, Damage, Index, Scan, chunk_records, describe, metadata_dict,
-                                  parse_record, read_index, read_record, scan_records)
+from paperviz.log.limits import MAX_MESSAGES, MESSAGE_OVERHEAD_BYTES, LimitExceeded, loads_bounded
+from paperviz.log.records import (HEAD, MAGIC, Damage, Exceeded, Index, Scan, chunk_records, describe,
+                                  metadata_dict, parse_record, read_index, read_record, scan_records)
 
 DEFAULT_CACHE_BYTES = 64 << 20  # uncompressed chunk bytes a reader keeps decompressed
 _SCANNED = -1  # the cache's key for a scanned file's messages (chunks are keyed by their offset)
-_RECORD_BYTES = 40  # a message record's bytes besides its data: what a scanned message counts for
+_RECORD_BYTES = MESSAGE_OVERHEAD_BYTES  # what a kept message costs besides its data (its parsed objects)
 
 
 @dataclass(frozen=True)
@@ -129,7 +135,7 @@ class LogMessage:
         if self.encoding != "json":
             raise LogError(self.topic, f"messages are {self.encoding!r}, not JSON", "convert the bag first")
         try:
-            return json.loads(self.raw)
+            return loads_bounded(self.raw)
         except (ValueError, RecursionError) as e:
             raise LogError(self.topic, f"the message at {self.time_s:.6f} s is not valid JSON ({describe(e)})") from None
 
@@ -244,6 +250,8 @@ class LogReader:
             with self._open() as f:
                 try:
                     self._index = read_index(f, self.size)
+                except Exceeded as e:
+                    raise self._refused(e) from None
                 except Damage as e:
                     problem = str(e)
                 if self._index is not None:
@@ -251,6 +259,9 @@ class LogReader:
             if self._summary is None:
                 self._summary = self._scanned_summary(problem)
         return self._summary
+
+    def _refused(self, e: Exceeded) -> LimitExceeded:
+        return LimitExceeded(self.path, e.record, e.claimed, e.limit)
 
     def _indexed_summary(self, f: BinaryIO, index: Index) -> LogSummary:
         problems, profile, records = [], "", []
@@ -354,7 +365,7 @@ class LogReader:
         chunks = sorted((c for c in index.chunks if _may_hold(c, ids, start, end)),
                         key=lambda c: (c.message_start_time, c.chunk_start_offset))
         pending: list[tuple[int, int, int, LogMessage]] = []  # (time, chunk offset, position) orders the merge
-        i = 0
+        i = read = 0
         path = str(self.path)
         with _LazyFile(self) as f:
             while i < len(chunks) or pending:
@@ -363,7 +374,12 @@ class LogReader:
                 while i < len(chunks) and (not pending or chunks[i].message_start_time <= pending[0][0]):
                     c = chunks[i]
                     i += 1
-                    for pos, (channel, m) in enumerate(self._chunk_messages(f, c)):
+                    held = self._chunk_messages(f, c)
+                    read += len(held)
+                    if read > MAX_MESSAGES:  # the statistics may understate what the chunks hold
+                        raise LimitExceeded(self.path, f"the chunk at byte {c.chunk_start_offset}",
+                                            f"message {read} of the file", f"{MAX_MESSAGES} messages (MAX_MESSAGES)")
+                    for pos, (channel, m) in enumerate(held):
                         if _wanted(channel, m, names, start, end):
                             heapq.heappush(pending, (m.log_time, c.chunk_start_offset, pos,
                                                      _message(channel, index.schemas, m, path)))
@@ -379,7 +395,7 @@ class LogReader:
             return cached
         self._count(1)  # counted when refused as damaged too
         out = self._read_chunk(files.get(), c)
-        self._keep(at, c.uncompressed_size, out)
+        self._keep(at, c.uncompressed_size + len(out) * MESSAGE_OVERHEAD_BYTES, out)
         return out
 
     def _read_chunk(self, f: BinaryIO, c: ChunkIndex) -> list[tuple[Channel, Message]]:
@@ -402,6 +418,8 @@ class LogReader:
                         raise Damage(f"a message in the chunk at byte {at} does not match the chunk's index")
                     out.append((channel, r))
             return out
+        except Exceeded as e:
+            raise self._refused(e) from None
         except Damage as e:
             raise LogError(self.path, f"is damaged: {e}; it holds the messages from {c.message_start_time / 1e9:.3f} s "
                            f"to {c.message_end_time / 1e9:.3f} s",

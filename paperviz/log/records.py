@@ -22,18 +22,26 @@ from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, Metadata, MetadataIndex,
                           Schema, Statistics)
 
+from paperviz.log.limits import (MAX_CHUNK_BYTES, MAX_CHUNK_INDEXES, MAX_CHUNK_RATIO, MAX_CHUNK_RECORDS, MAX_MESSAGES,
+                                 MAX_RECORD_BYTES, MAX_SUMMARY_BYTES, RATIO_FLOOR_BYTES, size_text)
 from paperviz.log.schema import METADATA_NAME
 
 MAGIC = b"\x89MCAP0\r\n"
 HEAD = struct.Struct("<BQ")  # every record starts with its opcode and its body length (bytes)
 FOOTER_BYTES = HEAD.size + 20  # the footer record: summary start, summary-offset start, CRC
-MAX_CHUNK_BYTES = 1 << 30  # a chunk declaring more than 1 GiB uncompressed is damage,
-MAX_CHUNK_RATIO = 1000  # and so is one declaring more than 1000× its compressed size
-RATIO_FLOOR_BYTES = 64 << 20  # once above 64 MiB (small chunks of repetitive data may compress further)
 
 
 class Damage(Exception):
     """Damaged input, found inside this module; becomes a LogError or a recovered summary."""
+
+
+class Exceeded(Damage):
+    """A record declaring (or holding) more than a limit of paperviz.log.limits: the reader
+    refuses the file with LimitExceeded (or, in a scan, stops there and says why)."""
+
+    def __init__(self, record: str, claimed: str, limit: str, why: str = "") -> None:
+        self.record, self.claimed, self.limit = record, claimed, limit
+        super().__init__(f"{record} claims {claimed}{why}, beyond the limit of {limit}")
 
 
 class Body(io.BytesIO):
@@ -94,6 +102,9 @@ def read_record(f: BinaryIO, offset: int, end: int) -> tuple[int, bytes]:
         if length > room:
             raise Damage(f"a {record_kind(opcode)} record at byte {offset} declares {length} bytes but only "
                           f"{max(room, 0)} remain (the file is cut short there, or the length is damaged)")
+        if length > MAX_RECORD_BYTES:  # within the file, but more than one record may cost
+            raise Exceeded(f"the {record_kind(opcode)} record at byte {offset}", size_text(length),
+                           f"{size_text(MAX_RECORD_BYTES)} (MAX_RECORD_BYTES)")
         body = f.read(length)
     except OSError as e:
         raise Damage(f"reading at byte {offset} failed: {e.strerror or e}") from None
@@ -123,8 +134,10 @@ def decompress_chunk(chunk: Chunk, offset: int) -> bytes:
     where = f"the chunk at byte {offset}"
     size, packed = chunk.uncompressed_size, len(chunk.data)
     limit = min(MAX_CHUNK_BYTES, max(RATIO_FLOOR_BYTES, MAX_CHUNK_RATIO * packed))
-    if size > limit:
-        raise Damage(f"{where} declares {size} bytes uncompressed from {packed} compressed, which cannot be right")
+    if size > limit:  # refused before anything of that size is allocated
+        raise Exceeded(where, f"{size_text(size)} uncompressed from {packed} compressed", size_text(limit) +
+                       (" (MAX_CHUNK_BYTES)" if limit == MAX_CHUNK_BYTES else f" ({MAX_CHUNK_RATIO}× its compressed size)"),
+                       ", which cannot be right")
     if size == 0:
         data = b""
     elif chunk.compression == "":
@@ -134,7 +147,14 @@ def decompress_chunk(chunk: Chunk, offset: int) -> bytes:
             declared = zstandard.frame_content_size(chunk.data)
             if declared not in (-1, size):  # decompress_chunk() would allocate what the frame declares
                 raise Damage(f"{where} declares {size} bytes, its zstd frame {declared}")
-            data = zstandard.decompress(chunk.data, max_output_size=size)
+            if declared == size:
+                data = zstandard.decompress(chunk.data, max_output_size=size)
+            else:  # a frame that does not say its size: read at most one byte past what the chunk declares
+                with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data)) as z:
+                    data = z.read(size + 1)
+                if len(data) > size:
+                    raise Damage(f"{where} decompresses to more than the {size} bytes it declares (a decompression "
+                                 f"bomb, or damage): refused after {size + 1} bytes")
         except zstandard.ZstdError as e:
             raise Damage(f"{where} does not decompress ({describe(e)})") from None
     elif chunk.compression == "lz4":
@@ -144,7 +164,8 @@ def decompress_chunk(chunk: Chunk, offset: int) -> bytes:
             decompressor = lz4.frame.LZ4FrameDecompressor()
             data = decompressor.decompress(chunk.data, max_length=size)
             if not decompressor.eof:
-                raise Damage(f"{where} holds more than the {size} bytes it declares")
+                raise Damage(f"{where} decompresses to more than the {size} bytes it declares (a decompression "
+                             f"bomb, or damage): refused after {size} bytes")
         except ImportError:
             raise Damage(f"{where} is lz4-compressed and the lz4 package is not installed") from None
         except (RuntimeError, ValueError) as e:
@@ -159,9 +180,29 @@ def decompress_chunk(chunk: Chunk, offset: int) -> bytes:
 
 
 def chunk_records(chunk: Chunk, offset: int) -> list:
-    """The schemas, channels and messages in a chunk, in order."""
-    return list(records_in(decompress_chunk(chunk, offset), offset, {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE},
-                            "the chunk"))
+    """The schemas, channels and messages in a chunk, in order; Exceeded, before any is
+    parsed, for a chunk of more than MAX_CHUNK_RECORDS records."""
+    data = decompress_chunk(chunk, offset)
+    count_records(data, offset, MAX_CHUNK_RECORDS, "the chunk")
+    return list(records_in(data, offset, {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE}, "the chunk"))
+
+
+def count_records(data: bytes, offset: int, limit: int | None, what: str, opcode: int | None = None) -> int:
+    """How many records (of this opcode, or all) a block holds, from their headers alone;
+    Exceeded past limit (a header running past the block ends the count: records_in says
+    what is wrong there)."""
+    pos = n = 0
+    end = len(data) - HEAD.size
+    unpack = HEAD.unpack_from
+    while pos <= end:
+        kind, length = unpack(data, pos)
+        if opcode is None or kind == opcode:
+            n += 1
+            if limit is not None and n > limit:
+                raise Exceeded(f"{what} at byte {offset}", f"more than {limit} records",
+                               f"{limit} records (MAX_CHUNK_RECORDS)")
+        pos += HEAD.size + length
+    return n
 
 
 def metadata_dict(records: Iterable[Metadata]) -> dict[str, str]:
@@ -210,11 +251,17 @@ def read_index(f: BinaryIO, size: int) -> Index | None:
         return None
     if not len(MAGIC) < footer.summary_start <= footer_at:
         raise Damage(f"its footer puts the summary at byte {footer.summary_start}, outside the file")
+    if footer_at - footer.summary_start > MAX_SUMMARY_BYTES:
+        raise Exceeded("its summary section", size_text(footer_at - footer.summary_start),
+                       f"{size_text(MAX_SUMMARY_BYTES)} (MAX_SUMMARY_BYTES)")
     f.seek(footer.summary_start)
     covered = f.read(footer_at + HEAD.size + 16 - footer.summary_start)  # the summary and the footer up to its CRC
     if footer.summary_crc and zlib.crc32(covered) != footer.summary_crc:
         raise Damage("its summary section fails its checksum (CRC)")
     section = covered[: footer_at - footer.summary_start]
+    if count_records(section, footer.summary_start, None, "the summary section", Opcode.CHUNK_INDEX) > MAX_CHUNK_INDEXES:
+        raise Exceeded("its summary section", f"more than {MAX_CHUNK_INDEXES} chunks",
+                       f"{MAX_CHUNK_INDEXES} chunks (MAX_CHUNK_INDEXES)")
     stats, schemas, channels, chunks, metadata = None, {}, {}, [], []
     for r in records_in(section, footer.summary_start, _SUMMARY, "the summary section"):
         if isinstance(r, Statistics):
@@ -229,6 +276,9 @@ def read_index(f: BinaryIO, size: int) -> Index | None:
             metadata.append(r)
     if stats is None or (stats.message_count and not chunks) or not set(stats.channel_message_counts) <= set(channels):
         return None  # a summary, but not one that says where the messages are
+    if stats.message_count > MAX_MESSAGES:
+        raise Exceeded("its statistics record", f"{stats.message_count} messages",
+                       f"{MAX_MESSAGES} messages (MAX_MESSAGES)")
     for c in chunks:
         if not (len(MAGIC) < c.chunk_start_offset and c.chunk_start_offset + c.chunk_length <= footer.summary_start
                 and set(c.message_index_offsets) <= set(channels)):
@@ -257,6 +307,7 @@ def scan_records(f: BinaryIO, size: int, scan: Scan) -> Iterator[tuple[Channel, 
     """Every message in file order, up to the end of the data section or the first damage
     (recorded in scan). A chunk's messages come all or none."""
     offset, crc = len(MAGIC), zlib.crc32(MAGIC)
+    messages = 0
     try:
         while True:
             if offset >= size:
@@ -292,6 +343,10 @@ def scan_records(f: BinaryIO, size: int, scan: Scan) -> Iterator[tuple[Channel, 
                     if channel is None:
                         raise Damage(f"a message at byte {offset} names channel {r.channel_id}, which is not defined")
                     found.append((channel, r))
+            messages += len(found)
+            if messages > MAX_MESSAGES:
+                raise Exceeded(f"the {record_kind(opcode)} record at byte {offset}", f"message {messages}",
+                               f"{MAX_MESSAGES} messages in a file (MAX_MESSAGES)")
             offset += HEAD.size + len(body)
             scan.good_bytes = offset
             yield from found

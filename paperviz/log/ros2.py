@@ -44,6 +44,8 @@ from mcap_ros2.decoder import DecoderFactory
 
 from paperviz.errors import FrameError, InvalidParameter
 from paperviz.log.errors import BagImportError, LogError
+from paperviz.log.limits import (MAX_CHUNK_BYTES, MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, MAX_MESSAGES, LimitExceeded,
+                                 size_text)
 from paperviz.log.messages import vision_edges
 from paperviz.log.schema import time_of
 from paperviz.log.writer import LogWriter, partial_path
@@ -192,6 +194,15 @@ class _Bag:
     def _index(self) -> tuple[dict[int, Channel], dict[int, Schema], dict[int, int]]:
         """Channels, schemas and messages per channel id, from the summary when there is one."""
         summary = self._reader.get_summary()
+        if summary is not None:  # the mcap reader allocates what a chunk declares: check it first
+            for c in summary.chunk_indexes:
+                if c.uncompressed_size > MAX_CHUNK_BYTES:
+                    raise LimitExceeded(self.path, f"the chunk at byte {c.chunk_start_offset}",
+                                        f"{size_text(c.uncompressed_size)} uncompressed",
+                                        f"{size_text(MAX_CHUNK_BYTES)} (MAX_CHUNK_BYTES)")
+            if summary.statistics is not None and summary.statistics.message_count > MAX_MESSAGES:
+                raise LimitExceeded(self.path, "its statistics record", f"{summary.statistics.message_count} messages",
+                                    f"{MAX_MESSAGES} messages (MAX_MESSAGES)")
         if summary is not None and summary.statistics is not None:
             counts = dict(summary.statistics.channel_message_counts)
             return dict(summary.channels), dict(summary.schemas), counts
@@ -368,6 +379,11 @@ def raw_image(message: object) -> np.ndarray:
     row_bytes = width * channels * np.dtype(sample).itemsize
     if height == 0 or width == 0:
         raise ValueError(f"an empty {width}×{height} image")
+    decoded = width * height * channels * np.dtype(sample).itemsize
+    if width * height > MAX_IMAGE_PIXELS or decoded > MAX_IMAGE_BYTES:
+        raise ValueError(f"it declares a {width}×{height} {encoding} image ({size_text(decoded)}), beyond the limit "
+                         f"of {MAX_IMAGE_PIXELS} pixels (MAX_IMAGE_PIXELS) or {size_text(MAX_IMAGE_BYTES)} "
+                         f"(MAX_IMAGE_BYTES)")
     if step < row_bytes or len(data) < step * height:
         raise ValueError(f"{len(data)} bytes of data for a {width}×{height} {encoding} image with a row step of "
                          f"{step} bytes (needs {row_bytes} bytes a row, {step * height} in all)")
@@ -397,7 +413,13 @@ def compressed_format(ros_format: str) -> str | None:
 
 
 def decode_image(data: bytes) -> np.ndarray:
-    """Compressed image bytes → (H, W) or (H, W, C) pixels as stored; ValueError if not an image."""
+    """Compressed image bytes → (H, W) or (H, W, C) pixels as stored; ValueError if not an
+    image, or if a jpeg or png header declares more than the limits allow (checked before
+    OpenCV allocates the pixels)."""
+    from paperviz.log.decode import _sniff, image_problem
+
+    if _sniff(data) is not None and (problem := image_problem(data)) is not None:
+        raise ValueError(problem)
     pixels = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
     if pixels is None:
         raise ValueError(f"its {len(data)} bytes of data are not an image OpenCV can decode")

@@ -10,12 +10,12 @@ chunk of messages. A log without the outcome record (written before it) has its
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from paperviz.log.decode import Outcome, outcome, outcome_from_metadata
 from paperviz.log.errors import LogError
+from paperviz.log.limits import loads_bounded
 from paperviz.log.reader import LogReader, LogSummary
 from paperviz.log.writer import OUTCOME_METADATA_NAME
 
@@ -141,7 +141,7 @@ def _json(value: str | None, kind: type):
     if not isinstance(value, str):
         return None
     try:
-        parsed = json.loads(value)
+        parsed = loads_bounded(value)
     except (ValueError, RecursionError):
         return None
     return parsed if isinstance(parsed, kind) and not (kind is int and isinstance(parsed, bool)) else None
