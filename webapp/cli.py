@@ -47,6 +47,14 @@ def serve(
     cluster: Optional[str] = typer.Option(None, "--cluster", help="Run the live demo's simulations as Ray actors on "
                                           "a cluster: ray://HOST:PORT, auto (the cluster this machine is in) or "
                                           "local[:N]; the cap becomes its CPUs. Also PAPERVIZ_CLUSTER (docs/cluster.md)."),
+    allowed_origins: Optional[str] = typer.Option(None, "--allowed-origins", help="Origins browsers may connect "
+                                                  "from, comma-separated, e.g. https://paper.example.org behind a "
+                                                  "reverse proxy (default: the server's own). Also "
+                                                  "PAPERVIZ_ALLOWED_ORIGINS (docs/security.md)."),
+    uploads: Optional[bool] = typer.Option(None, "--uploads/--no-uploads", help="Whether recordings may be uploaded "
+                                           "(default: yes). Also PAPERVIZ_ALLOW_UPLOADS."),
+    delete: Optional[bool] = typer.Option(None, "--delete/--no-delete", help="Whether runs and uploads may be "
+                                          "deleted (default: yes). Also PAPERVIZ_ALLOW_DELETE."),
 ) -> None:
     """Start the web server: the landing page, the live demo (/live) and the API (/docs), on one port."""
     import logging
@@ -57,8 +65,9 @@ def serve(
     from webapp.config import Settings
     from webapp.main import create_app
 
-    given = {k: v for k, v in {"host": host, "port": port, "data_dir": data_dir,
-                                "max_simulations": max_simulations, "cluster": cluster}.items() if v is not None}
+    given = {k: v for k, v in {"host": host, "port": port, "data_dir": data_dir, "max_simulations": max_simulations,
+                                "cluster": cluster, "allowed_origins": allowed_origins, "allow_uploads": uploads,
+                                "allow_delete": delete}.items() if v is not None}
     try:
         settings = Settings(**given)
     except ValidationError as exc:

@@ -22,6 +22,7 @@ from fastapi.exceptions import RequestValidationError
 from paperviz import __version__
 from webapp.config import Settings
 from webapp.live.hub import LiveHub
+from webapp.origin import OriginGuard
 from webapp.replay.page import ReplayPage
 from webapp.replay.views import ReplayViews
 from webapp.fits import FitJobs
@@ -65,8 +66,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.runs = RunStore(settings.runs_dir)
     app.state.sessions = SessionStore(settings.data_dir, max_upload_bytes=settings.max_upload_bytes)
     app.state.fits = FitJobs(app.state.sessions, cluster=getattr(settings, "cluster", None))
-    # Outermost: an upload over the limit is refused before any of it is read.
+    # An upload over the limit is refused before any of it is read.
     app.add_middleware(UploadLimit, paths=("/api/sessions",), limit_bytes=lambda: settings.max_upload_bytes)
+    # Outside that: a foreign origin (or an upload to a server with uploads off) is refused first.
+    app.add_middleware(OriginGuard, settings=settings)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):

@@ -7,10 +7,11 @@ hex digits). An id is only ever looked up in the listing, never joined into a pa
 
 Uploads are written to a temporary file in the uploads folder, validated (an MCAP file that
 reads whole: not truncated, not corrupt), converted when they are a robot's raw rosbag2
-(see paperviz.log.ros2), and only then renamed into place under an id derived from their
-content: nothing half-written is ever listed, and the same file uploaded twice (even at
-once) is one session. Summaries are cached by file size and modification time, so a listing
-of hundreds of files reads each file once.
+(see paperviz.log.ros2), and only then renamed into place under a random id
+(`secrets.token_hex(16)`): nothing half-written is ever listed, and an id says nothing of
+the file, so knowing a file does not give the id of someone's upload of it (the same file
+uploaded twice is two sessions, each deletable on its own). Summaries are cached by file
+size and modification time, so a listing of hundreds of files reads each file once.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import hashlib
 import logging
 import os
 import re
+import secrets
 import tempfile
 import threading
 from collections import OrderedDict
@@ -202,16 +204,14 @@ class SessionStore:
         tmp = Path(tmp_name)
         converted: Path | None = None
         try:
-            digest = hashlib.sha256()
             size = 0
             with os.fdopen(fd, "wb") as out:
                 while block := source.read(COPY_BLOCK):
                     size += len(block)
                     if size > self.max_upload_bytes:
                         raise UploadTooLarge(self.max_upload_bytes)
-                    digest.update(block)
                     out.write(block)
-            session_id = digest.hexdigest()[:32]
+            session_id = secrets.token_hex(16)  # random, not the content's hash: see the module docstring
             final = self.uploads_dir / f"{session_id}.mcap"
             ready = self._validated(tmp, filename)
             if ready is not tmp:

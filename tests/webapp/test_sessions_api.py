@@ -156,7 +156,9 @@ def test_a_raw_rosbag2_is_converted_on_upload_and_plays_like_any_session(client,
     assert talker.status_code == 400 and "paperviz convert" in talker.json()["detail"]
 
 
-def test_the_same_file_uploaded_twice_at_once_is_one_session(client):
+def test_the_same_file_uploaded_twice_at_once_is_two_sessions_with_random_ids(client):
+    # Ids are random (issue 13), not the content's hash: whoever has a file must not learn the
+    # id of someone else's upload of it (and so be able to delete it).
     content = (SAMPLES / "two-handed-A4-vision.mcap").read_bytes()
     results = []
     threads = [threading.Thread(target=lambda: results.append(upload(client, "same.mcap", content)))
@@ -166,8 +168,11 @@ def test_the_same_file_uploaded_twice_at_once_is_one_session(client):
     for t in threads:
         t.join()
     assert [r.status_code for r in results] == [201, 201]
-    assert results[0].json()["id"] == results[1].json()["id"]
-    assert sum(1 for i in listed_ids(client) if i == results[0].json()["id"]) == 1
+    first, second = (r.json()["id"] for r in results)
+    assert first != second and {first, second} <= listed_ids(client)
+    assert client.delete(f"/api/sessions/{first}").status_code == 204
+    assert first not in listed_ids(client) and second in listed_ids(client)
+    assert client.get(f"/api/sessions/{second}/log.mcap").content == content
 
 
 def test_a_restarted_server_lists_what_was_stored(data_dir):
