@@ -188,16 +188,19 @@ def _listening_addresses(port: int) -> set[str]:
     return out
 
 
-def test_the_scene_servers_own_socket_listens_on_loopback_only(client):
-    port = client.app.state.viser.get_port()
-    addresses = _listening_addresses(port)
+def test_the_scene_servers_own_sockets_listen_on_loopback_only(client):
     if not Path("/proc/net/tcp").exists():
         pytest.skip("needs Linux's /proc/net/tcp")
-    assert addresses == {"0100007F"}  # 127.0.0.1, nothing else (no 0.0.0.0, no ::)
+    assert client.get("/replay").status_code == 200  # opens a replay view: a scene server of its own
+    views = client.app.state.replay
+    ports = [client.app.state.viser.get_port()] + [views.port(token) for token in list(views._views)]
     outside = _outside_address()
-    if outside is not None:
-        with pytest.raises(OSError):
-            socket.create_connection((outside, port), timeout=2).close()
+    assert len(ports) >= 2
+    for port in ports:
+        assert _listening_addresses(port) == {"0100007F"}  # 127.0.0.1, nothing else (no 0.0.0.0, no ::)
+        if outside is not None:
+            with pytest.raises(OSError):
+                socket.create_connection((outside, port), timeout=2).close()
 
 
 def _outside_address() -> str | None:
