@@ -14,7 +14,7 @@ import math
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Mapping, Protocol, Sequence, get_args
 
 import annotated_types
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, field_validator
 
 from paperviz.control.operations import SCENARIOS
 from paperviz.control.program import TRIGGER_MODES
@@ -32,6 +32,18 @@ MAX_LATENCY_S = 0.05  # trial_setup's (not imported here: it pulls in the simula
 MAX_CURL_1_M = 5.0  # trial_setup's
 EXPOSURE_ALLOWED = "a number from 0 s to one frame, 1/fps (0.002 s at 500 frames/s; at most 0.02 s)"
 
+
+
+def _integral(value: object) -> object:
+    """JSON has one number type: 3.0 is the integer 3 (JSON Schema's "integer" says so too),
+    3.5 stays a float and is refused; true stays a bool and is refused (strict mode)."""
+    if type(value) is float and math.isfinite(value) and value.is_integer():
+        return int(value)
+    return value
+
+
+# An integer in a strict model that takes JSON: 3 or 3.0, never 3.5, "3" or true.
+JsonInt = Annotated[int, BeforeValidator(_integral)]
 Scenario = Literal[SCENARIOS]  # type: ignore[valid-type]
 Trigger = Literal[TRIGGERS]  # type: ignore[valid-type]
 Paper = Literal[PRESETS]  # type: ignore[valid-type]
@@ -64,7 +76,7 @@ class RunOptions(BaseModel):
         "(open-loop), or the simulator's true curvature (oracle, to diagnose).")
     paper: Paper = Field("A4", description="The paper preset: paper-sim (the seed paper's 18 cm sheet) or a "
                          "real size.")
-    seed: int = Field(0, ge=0, le=SEED_MAX, description="Seed of the trial's randomness (the sheet's small "
+    seed: JsonInt = Field(0, ge=0, le=SEED_MAX, description="Seed of the trial's randomness (the sheet's small "
                       "imperfections, the camera noise): the same seed gives the same trial.")
     fps: float = Field(500.0, ge=50.0, le=1000.0, allow_inf_nan=False, json_schema_extra={"unit": "frames/s"},
                        description="The camera's frame rate in frames per second of sim time; vision runs on "
@@ -79,7 +91,7 @@ class RunOptions(BaseModel):
                                  description="The whole grip shifted along the gripped edge, in m.")
     occlusion: Occlusion | None = Field(None, description="[start_s, duration_s]: from start_s (s of sim "
                                         "time) a fingertip hides one dot for duration_s; null (not given): nothing hidden.")
-    occluded_marker: int = Field(1, ge=0, le=3, description="Which dot the occlusion hides, counted along the "
+    occluded_marker: JsonInt = Field(1, ge=0, le=3, description="Which dot the occlusion hides, counted along the "
                                  "tracked edge from 0.")
     servo_latency_s: float = Field(0.0, ge=0.0, le=MAX_LATENCY_S, allow_inf_nan=False, json_schema_extra={"unit": "s"},
                                    description="The hand answers every command this late, in s (a real "

@@ -22,6 +22,7 @@ from fastapi.exceptions import RequestValidationError
 from paperviz import __version__
 from webapp.config import Settings
 from webapp.live.hub import LiveHub
+from webapp.openapi import document_errors
 from webapp.origin import OriginGuard
 from webapp.replay.page import ReplayPage
 from webapp.replay.views import ReplayViews
@@ -79,4 +80,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     for module in (pages, health, runs, sessions, fits, live, replay):
         app.include_router(module.router)
+    document_errors(app)
     return app

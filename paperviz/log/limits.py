@@ -22,6 +22,7 @@ MAX_CHUNK_RATIO = 1000  # uncompressed / compressed a chunk may declare above RA
 RATIO_FLOOR_BYTES = 16 * MiB  # (small chunks of repetitive data may compress further)
 MAX_CHUNK_RECORDS = 200_000  # records in one chunk: each parsed message costs ~200 bytes of Python objects
 MAX_MESSAGES = 1_000_000  # messages in one file (declared or met): reading one costs 10–35 µs, so ≤ ~35 s a file
+MAX_MERGE_MESSAGES = 2 * MAX_CHUNK_RECORDS  # messages held at once to put chunks overlapping in time in order
 MAX_SUMMARY_BYTES = 64 * MiB  # the summary section, read whole
 MAX_CHUNK_INDEXES = 100_000  # chunks one summary may index (a 200 MB upload of 1 MiB chunks has ~200)
 MAX_JSON_BYTES = 32 * MiB  # one message's JSON payload, before it is parsed

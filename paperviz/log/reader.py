@@ -57,7 +57,8 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
 
 from paperviz.errors import InvalidParameter
 from paperviz.log.errors import LogError
-from paperviz.log.limits import MAX_MESSAGES, MESSAGE_OVERHEAD_BYTES, LimitExceeded, loads_bounded
+from paperviz.log.limits import (MAX_MERGE_MESSAGES, MAX_MESSAGES, MESSAGE_OVERHEAD_BYTES, LimitExceeded,
+                                 loads_bounded)
 from paperviz.log.records import (HEAD, MAGIC, Damage, Exceeded, Index, Scan, chunk_records, describe,
                                   metadata_dict, parse_record, read_index, read_record, scan_records)
 
@@ -379,6 +380,10 @@ class LogReader:
                     if read > MAX_MESSAGES:  # the statistics may understate what the chunks hold
                         raise LimitExceeded(self.path, f"the chunk at byte {c.chunk_start_offset}",
                                             f"message {read} of the file", f"{MAX_MESSAGES} messages (MAX_MESSAGES)")
+                    if len(pending) + len(held) > MAX_MERGE_MESSAGES:  # overlapping chunks are merged in memory
+                        raise LimitExceeded(self.path, f"the chunks overlapping in time up to byte {c.chunk_start_offset}",
+                                            f"{len(pending) + len(held)} messages to merge at once",
+                                            f"{MAX_MERGE_MESSAGES} messages (MAX_MERGE_MESSAGES)")
                     for pos, (channel, m) in enumerate(held):
                         if _wanted(channel, m, names, start, end):
                             heapq.heappush(pending, (m.log_time, c.chunk_start_offset, pos,

@@ -37,7 +37,7 @@ def message_records(payloads: list[bytes], channel_id: int = 1) -> bytes:
 def tiny_message_records(n: int) -> bytes:
     """n empty messages on channel 1 (31 bytes each), built fast."""
     head = struct.Struct("<BQHIQQ")
-    return b"".join(head.pack(0x05, 22, 1, i, i, i) for i in range(n))
+    return b"".join(head.pack(0x05, 22, 1, i, 0, 0) for i in range(n))
 
 
 def mcap(chunks: list[Chunk | bytes], *, profile: str = "", message_count: int | None = None,

@@ -14,8 +14,8 @@ import pytest
 
 from paperviz.log.decode import MessageError, camera_image, phase_shape
 from paperviz.log.errors import LogError
-from paperviz.log.limits import (MAX_CHUNK_INDEXES, MAX_CHUNK_RECORDS, MAX_JSON_BYTES, MAX_JSON_ITEMS, MAX_MESSAGES,
-                                 LimitExceeded)
+from paperviz.log.limits import (MAX_CHUNK_INDEXES, MAX_CHUNK_RECORDS, MAX_JSON_BYTES, MAX_JSON_ITEMS,
+                                 MAX_MERGE_MESSAGES, MAX_MESSAGES, LimitExceeded)
 from paperviz.log.reader import LogReader
 from paperviz.log.ros2 import decode_image, raw_image
 from tests.log.hostile import (MiB, big_record_file, chunk, deep_json, huge_json, image_payload, many_values_json,
@@ -164,3 +164,14 @@ def test_a_bag_image_declaring_absurd_dimensions_is_refused_before_its_pixels_ar
                           data=b"\x00" * 300_000)
     with pytest.raises(ValueError, match=r"declares a 100000×100000 rgb8 image .*MAX_IMAGE_BYTES"):
         raw_image(raw)  # a raw sensor_msgs/Image
+
+
+def test_chunks_overlapping_in_time_are_not_merged_past_the_merge_limit(tmp_path):
+    # Three chunks of 199,990 messages all at t = 0: putting them in time order would hold all
+    # 600,000 at once (~240 MB); refused at the third, before its messages join the merge.
+    c = chunk(with_channel(tiny_message_records(199_990)))
+    reader = LogReader(write(tmp_path, mcap([c, c, c], message_count=1)))
+    with pytest.raises(LimitExceeded) as e:  # not read_whole: tracemalloc would make this minutes
+        next(iter(reader.messages()))
+    assert "599970 messages to merge at once" in str(e.value)
+    assert f"{MAX_MERGE_MESSAGES} messages (MAX_MERGE_MESSAGES)" in str(e.value)

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from paperviz.errors import InvalidParameter
 from paperviz.fit import DEFAULT_PARAMS, MAX_ITERATIONS, PARAMETERS
+from paperviz.run_options import JsonInt
 from webapp.fits import FitJob, FitJobs, FitsBusy
 from webapp.routes.sessions import StoreDep, _found
 
@@ -18,11 +19,11 @@ RETRY_AFTER_S = 15  # a fit takes tens of seconds
 
 
 class FitRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # JSON: true is not 1, "3" is not 3
 
     params: list[str] = Field(list(DEFAULT_PARAMS), min_length=1, description="The parameters to fit: "
                               + ", ".join(PARAMETERS) + " (TrialConfig field names are taken too).")
-    max_iterations: int = Field(MAX_ITERATIONS, ge=1, le=100, description="Evaluations of the objective the "
+    max_iterations: JsonInt = Field(MAX_ITERATIONS, ge=1, le=100, description="Evaluations of the objective the "
                                 "optimiser may make (the trials of each Jacobian come on top).")
     scan: bool = Field(True, description="First scan each parameter coarsely and start from the best point.")
 

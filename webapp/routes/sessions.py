@@ -18,6 +18,7 @@ from webapp.sessions import Session, SessionStore, UploadRefused
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 FORMATS = {"jpeg": "image/jpeg", "png": "image/png"}
 SERIES_TOPICS = tuple(t for t in DECODERS if t != "/camera/image")  # frames: /frame
+SeriesTopic = Literal[SERIES_TOPICS]  # type: ignore[valid-type]  # an enum in the OpenAPI: clients see the choices
 
 
 def store(request: Request) -> SessionStore:
@@ -103,11 +104,9 @@ def get_frame(session_id: str, sessions: StoreDep,
 @router.get("/{session_id}/series", summary="A topic's data over a time range, as JSON arrays",
             responses={404: {"description": "no such session"}, 422: {"description": "a bad topic or range"}})
 def get_series(session_id: str, sessions: StoreDep,
-               topic: Annotated[str, Query(description="one of " + ", ".join(SERIES_TOPICS))],
+               topic: Annotated[SeriesTopic, Query(description="one of " + ", ".join(SERIES_TOPICS))],
                start: Annotated[float | None, Query(allow_inf_nan=False)] = None,
                end: Annotated[float | None, Query(allow_inf_nan=False)] = None) -> JSONResponse:
-    if topic not in SERIES_TOPICS:
-        raise HTTPException(422, f"topic must be one of {', '.join(SERIES_TOPICS)}")
     if start is not None and end is not None and end < start:
         raise HTTPException(422, "end must not be before start")
     s = _found(sessions, session_id)
