@@ -429,7 +429,8 @@ def camera_image(message: LogMessage) -> CameraImage:
     return CameraImage(message.time_ns, fmt, pixels, data, frame_id, stamp)
 
 
-def _sniff(data: bytes) -> str | None:
+def image_format(data: bytes) -> str | None:
+    """"jpeg" or "png" by the data's signature, None for anything else."""
     if data.startswith(b"\xff\xd8\xff"):
         return "jpeg"
     if data.startswith(b"\x89PNG\r\n\x1a\n"):
@@ -475,7 +476,7 @@ def image_problem(data: bytes, fmt: str | None = None) -> str | None:
     """Why these encoded bytes may not be decoded (not a jpeg or png, not the format given,
     no readable header, or a header declaring an empty image or one beyond MAX_IMAGE_PIXELS
     or MAX_IMAGE_BYTES), read from the header alone; None when they may."""
-    sniffed = _sniff(data)
+    sniffed = image_format(data)
     if sniffed is None:
         return f"its {len(data)} bytes of data are not a jpeg or png image"
     if fmt is not None and sniffed != fmt:

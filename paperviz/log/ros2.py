@@ -43,6 +43,7 @@ from mcap.records import Channel, Message, Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from paperviz.errors import FrameError, InvalidParameter
+from paperviz.log.decode import image_format, image_problem
 from paperviz.log.errors import BagImportError, LogError
 from paperviz.log.limits import (MAX_CHUNK_BYTES, MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, MAX_MESSAGES, LimitExceeded,
                                  size_text)
@@ -416,9 +417,7 @@ def decode_image(data: bytes) -> np.ndarray:
     """Compressed image bytes → (H, W) or (H, W, C) pixels as stored; ValueError if not an
     image, or if a jpeg or png header declares more than the limits allow (checked before
     OpenCV allocates the pixels)."""
-    from paperviz.log.decode import _sniff, image_problem
-
-    if _sniff(data) is not None and (problem := image_problem(data)) is not None:
+    if image_format(data) is not None and (problem := image_problem(data)) is not None:
         raise ValueError(problem)
     pixels = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
     if pixels is None:
@@ -457,6 +456,8 @@ def frame_of(ros_type: str, message: object, need_pixels: bool) -> tuple[str, by
     if fmt is None:
         pixels = decode_image(data)
         return "png", png_bytes(pixels), pixels
+    if not need_pixels and (problem := image_problem(data)) is not None:  # passed through: its header checked still
+        raise ValueError(problem)
     return fmt, data, decode_image(data) if need_pixels else None
 
 

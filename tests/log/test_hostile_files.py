@@ -175,3 +175,39 @@ def test_chunks_overlapping_in_time_are_not_merged_past_the_merge_limit(tmp_path
         next(iter(reader.messages()))
     assert "599970 messages to merge at once" in str(e.value)
     assert f"{MAX_MERGE_MESSAGES} messages (MAX_MERGE_MESSAGES)" in str(e.value)
+
+
+# --------------------------------------------------------------------------- ROS 2 bags
+
+
+def _header():
+    return {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "camera"}
+
+
+@pytest.mark.parametrize("ros_type, message, words", [
+    ("sensor_msgs/msg/Image", {"header": _header(), "height": 100_000, "width": 100_000, "encoding": "rgb8",
+                               "is_bigendian": 0, "step": 300_000, "data": b"\x00" * 300_000},
+     "declares a 100000×100000 rgb8 image"),
+    ("sensor_msgs/msg/CompressedImage", {"header": _header(), "format": "png",
+                                         "data": png_header(100_000, 100_000)}, "declares a 100000×100000 image"),
+], ids=["raw", "compressed"])
+def test_a_bag_image_declaring_absurd_dimensions_stops_the_import_naming_the_topic(write_bag, tmp_path, ros_type,
+                                                                                   message, words):
+    from paperviz.log.errors import BagImportError
+    from paperviz.log.ros2 import import_bag
+    from paperviz.log.writer import partial_path
+
+    bag = write_bag("absurd.mcap", [("/cam", ros_type, message, 1_000_000_000)])
+    out = tmp_path / "absurd-log.mcap"
+    with pytest.raises(BagImportError) as e:
+        import_bag(bag, out)
+    assert e.value.topic == "/cam" and words in str(e.value) and "MAX_IMAGE_PIXELS" in str(e.value)
+    assert not out.exists() and not partial_path(out).exists()
+
+
+def test_a_bag_whose_chunk_claims_gigabytes_is_refused_before_the_mcap_reader_decompresses_it(tmp_path):
+    from paperviz.log.ros2 import bag_topics
+
+    bag = write(tmp_path, mcap([chunk(one(), declared=4 << 30)], profile="ros2"))
+    with pytest.raises(LimitExceeded, match=r"the chunk at byte 36 claims 4294967296 bytes \(4.0 GiB\) uncompressed"):
+        bag_topics(bag)
