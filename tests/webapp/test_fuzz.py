@@ -118,3 +118,27 @@ def test_a_fit_body_is_strict(server, body, field):
     status, answer = request(server, "POST", "/api/sessions/no-such-session/fit", body)
     assert status == 422
     assert [d["loc"] for d in answer["detail"]] == [["body", field]]
+
+
+def test_a_session_is_answered_as_documented(tmp_path):
+    """An upload, the listing and a session's summary: each body matches the schema the
+    OpenAPI documents, and that schema names the fields a client reads."""
+    from fastapi.testclient import TestClient
+
+    from webapp.config import Settings
+    from webapp.main import create_app
+
+    app = create_app(Settings(data_dir=tmp_path))  # no lifespan: these routes need no simulation
+    client = TestClient(app)
+    doc = app.openapi()
+    sample = ROOT / "sessions" / "one-handed-A4-open-loop.mcap"
+    up = client.post("/api/sessions", files={"file": (sample.name, sample.read_bytes(), "application/octet-stream")})
+    assert up.status_code == 201, up.text
+    conforms(doc, "/api/sessions", "post", 201, up.json())
+    listing = client.get("/api/sessions")
+    conforms(doc, "/api/sessions", "get", 200, listing.json())
+    one = client.get(f"/api/sessions/{up.json()['id']}")
+    conforms(doc, "/api/sessions/{session_id}", "get", 200, one.json())
+    info = doc["components"]["schemas"]["SessionInfo"]
+    assert {"id", "kind", "deletable", "outcome", "duration_s", "topics"} <= set(info["required"])
+    assert one.json()["kind"] == "upload" and one.json()["outcome"]["success"] is not None

@@ -9,6 +9,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, File, HTTPException, Query, Request, UploadFile
 from fastapi.responses import FileResponse, JSONResponse, Response
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
 from paperviz.log.decode import DECODERS, series
@@ -19,6 +20,46 @@ router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 FORMATS = {"jpeg": "image/jpeg", "png": "image/png"}
 SERIES_TOPICS = tuple(t for t in DECODERS if t != "/camera/image")  # frames: /frame
 SeriesTopic = Literal[SERIES_TOPICS]  # type: ignore[valid-type]  # an enum in the OpenAPI: clients see the choices
+
+
+class SessionOutcome(BaseModel):
+    success: bool | None = Field(description="null when the recording says nothing (a robot's)")
+    failure: str | None
+    shape_sequence: list[str] = Field(description="the shapes the sheet went through, A–E")
+
+
+class SessionInfo(BaseModel):
+    """One recording as the API shows it (Session.to_dict: never its path on the server)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    id: str = Field(description="the session's id: a shipped sample's name, or 32 random hex digits")
+    kind: Literal["sample", "run", "upload"]
+    deletable: bool = Field(description="a run or an upload (never a shipped sample)")
+    label: str = Field(description="one line for people")
+    source: str | None = Field(description="simulator, hardware, or null (an MCAP file that is not a paperviz log)")
+    synthetic: bool
+    operation: str | None
+    paper: str | None
+    trigger: str | None
+    seed: int | None
+    program: str | None
+    outcome: SessionOutcome
+    outcome_from: str | None = Field(description="metadata, message, or null")
+    duration_s: float
+    start_s: float
+    end_s: float
+    messages: int
+    topics: dict[str, int] = Field(description="topic → message count")
+    profile: str
+    size_bytes: int
+    indexed: bool
+    recovered: bool
+    note: str | None
+
+
+class SessionList(BaseModel):
+    sessions: list[SessionInfo]
 
 
 def store(request: Request) -> SessionStore:
@@ -35,7 +76,7 @@ def _found(sessions: SessionStore, session_id: str) -> Session:
     return s
 
 
-@router.get("", summary="Every recording: the shipped samples, runs and uploads")
+@router.get("", response_model=SessionList, summary="Every recording: the shipped samples, runs and uploads")
 def list_sessions(sessions: StoreDep,
                   operation: Literal["two-handed", "one-handed"] | None = None,
                   outcome: Literal["success", "failure", "unknown"] | None = None,
@@ -50,7 +91,7 @@ def list_sessions(sessions: StoreDep,
     return {"sessions": [s.to_dict() for s in sessions.list(keep)]}
 
 
-@router.post("", status_code=201, summary="Upload a recording (.mcap; a raw rosbag2 is converted)",
+@router.post("", status_code=201, response_model=SessionInfo, summary="Upload a recording (.mcap; a raw rosbag2 is converted)",
              responses={400: {"description": "not an MCAP, damaged, or a bag that cannot be converted"},
                         403: {"description": "uploads are turned off"},
                         413: {"description": "over the size limit"}})
@@ -65,7 +106,7 @@ async def upload(request: Request, sessions: StoreDep, file: UploadFile = File(.
     return s.to_dict()
 
 
-@router.get("/{session_id}", summary="One session's summary", responses={404: {"description": "no such session"}})
+@router.get("/{session_id}", response_model=SessionInfo, summary="One session's summary", responses={404: {"description": "no such session"}})
 def get_session(session_id: str, sessions: StoreDep) -> dict:
     return _found(sessions, session_id).to_dict()
 
