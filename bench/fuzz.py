@@ -17,7 +17,8 @@ only invalid data.
 `cases`: the test cases schemathesis generated; `server_errors`: the failures of
 not_a_server_error; `schema_violations`: those of response_schema_conformance; `failures`:
 the failure count per schemathesis code (ST101 …); `failed`: each kind of failure with its
-operations; `errors`: requests that errored (a timeout, a dropped connection). Without
+operations; `trials_run`: the runs the server recorded (valid POST /api/runs bodies);
+`errors`: requests that errored (a timeout, a dropped connection). Without
 --json, schemathesis's own report (a curl line per failure) follows. Target: 0 failures.
 """
 
@@ -139,6 +140,7 @@ def main() -> None:
         (work / "data").mkdir()
         with serving(work / "data", work / "server.log") as url:
             figures = fuzz(url, work, max_examples=args.max_examples, seconds=args.seconds, seed=args.seed)
+        figures["trials_run"] = len(list((work / "data" / "runs").glob("*.mcap")))  # valid POST /api/runs bodies
     finally:
         shutil.rmtree(work, ignore_errors=True)
     if args.json:
