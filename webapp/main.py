@@ -45,6 +45,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
         stack = contextlib.ExitStack()
+        for run_id in app.state.runs.recover():  # runs the last server was carrying out when it stopped
+            log.warning("run %s was interrupted by a server stop; it is listed as interrupted", run_id)
         sims = stack.enter_context(open_simulations(settings))
         with contextlib.redirect_stdout(io.StringIO()):  # its banner names a port users must not use
             scene = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)

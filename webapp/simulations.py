@@ -88,6 +88,11 @@ class Simulations:
     # -- handing out
 
     @property
+    def closed(self) -> bool:
+        """The server is stopping: no simulation starts, running ones are being ended."""
+        return self._closed
+
+    @property
     def running(self) -> int:
         with self._lock:
             return len(self._busy)
@@ -95,6 +100,12 @@ class Simulations:
     def holders(self) -> list[str]:
         with self._lock:
             return [who for _, who in self._busy.values()]
+
+    def pids(self) -> dict[str, int | None]:
+        """Who holds a worker → its process id (None for a Ray actor): what an operator (or a
+        fault test) needs to find a simulation's process."""
+        with self._lock:
+            return {who: getattr(w, "pid", None) for w, who in self._busy.values()}
 
     def acquire(self, who: str, on_message: Callable[[SimWorker, str, Any], None],
                 timeout_s: float = READY_TIMEOUT_S) -> SimWorker:

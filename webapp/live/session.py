@@ -25,6 +25,7 @@ from paperviz.view.display import DisplayFrame, SceneSetup
 from paperviz.view.plots import BEND_RANGE_RAD, PlotHistory
 from webapp.live.legend import AT_CAP, INTRO, LEGEND
 from webapp.live.scene import SceneView
+from webapp.live.worker import exit_reason
 from webapp.simulations import AtCapacity
 
 if TYPE_CHECKING:
@@ -201,7 +202,8 @@ class LiveSession:
                 self.hub.refresh_watch_lists()
                 return
             with self._lock:
-                if self.closed:
+                # Closed meanwhile, or Run pressed twice (a second start won): give this one back.
+                if self.closed or self.worker is not None:
                     self.hub.simulations.release(worker)
                     return
                 self.worker = worker
@@ -323,9 +325,15 @@ class LiveSession:
         elif kind == "error":
             self._say(f"**The simulation refused:** {payload}")
         elif kind == "exited":
-            self._say(f"**The simulation process stopped** (exit code {payload}). Start again for a new one.")
+            why = exit_reason(payload)
+            self._say(f"**The simulation stopped:** {why}. Start again for a new one.")
             with self._lock:
                 self.worker = None
+                watchers = list(self.watchers)
+                self.watchers.clear()
+            for w in watchers:  # they watch a simulation that is gone: say so, as a closed tab does
+                w.watching = None
+                w._say(f"**Tab {self.id}'s simulation stopped:** {why}. Start one of your own.")
             self.hub.simulations.release(worker, clean=False)
             self.hub.refresh_watch_lists()
 

@@ -9,7 +9,8 @@ the kernels first (a short warm-up trial), says "ready", then takes commands on 
     ("pause", None) · ("resume", None) · ("step", None) · ("speed", x)
     ("stop", None)  → ("stopped", None)          ("quit", None) → the process ends
     ("run", {"config": {...}, "record": path})  → ("run-result", dict): a headless trial run
-        to the end at full speed, its log recorded (the API's POST /api/runs)
+        to the end at full speed, its log recorded (the API's POST /api/runs); a log that
+        cannot be written (the disk full) → ("error", {"message", "errno"}), the partial kept
 
 and sends ("frame", DisplayFrame) at the page's redraw rate, ("result", dict) when the
 trial ends, ("error", message) when a command cannot be carried out. `SimWorker` is the
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing as mp
+import signal
 import threading
 import time
 from typing import Any, Callable
@@ -76,7 +78,12 @@ def worker_main(conn) -> None:  # runs in the worker process
                 if cmd == "quit":
                     return
                 if cmd == "run":
-                    conn.send(("run-result", _headless(arg)))
+                    try:
+                        conn.send(("run-result", _headless(arg)))
+                    except OSError as err:  # the disk full or read-only: say so, and keep serving
+                        conn.send(("error", {"message": f"the run's log could not be written: {err.strerror or err} "
+                                                        "(what was recorded is kept in its partial log)",
+                                             "errno": err.errno}))
                 elif cmd == "start":
                     if run is not None:
                         run.close()
@@ -104,6 +111,17 @@ def worker_main(conn) -> None:  # runs in the worker process
             if run.done:
                 conn.send(("result", run.result.to_dict()))
                 run = None
+
+
+def exit_reason(code: int | None) -> str:
+    """Why a worker process stopped, from its exit code, in words."""
+    if code is not None and code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        return f"the simulation process was killed ({name})"
+    return f"the simulation process stopped (exit code {code})"
 
 
 def deliver(worker: Any, kind: str, payload: Any) -> None:

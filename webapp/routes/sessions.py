@@ -94,7 +94,8 @@ def list_sessions(sessions: StoreDep,
 @router.post("", status_code=201, response_model=SessionInfo, summary="Upload a recording (.mcap; a raw rosbag2 is converted)",
              responses={400: {"description": "not an MCAP, damaged, or a bag that cannot be converted"},
                         403: {"description": "uploads are turned off"},
-                        413: {"description": "over the size limit"}})
+                        413: {"description": "over the size limit"},
+                        507: {"description": "the server's disk is full or read-only"}})
 async def upload(request: Request, sessions: StoreDep, file: UploadFile = File(...)) -> dict:
     if not request.app.state.settings.allow_uploads:
         raise HTTPException(403, "uploads are turned off on this server")
@@ -103,6 +104,8 @@ async def upload(request: Request, sessions: StoreDep, file: UploadFile = File(.
     except UploadRefused as err:
         status = 413 if err.__class__.__name__ == "UploadTooLarge" else 400
         raise HTTPException(status, str(err))
+    except OSError as err:  # the data folder full or read-only: nothing of the file is kept
+        raise HTTPException(507, f"the server could not store the upload: {err.strerror or err}")
     return s.to_dict()
 
 
