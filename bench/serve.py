@@ -211,6 +211,21 @@ def get_json(url: str) -> dict:
         return json.load(r)
 
 
+def wait_ready(base: str, server: subprocess.Popen, log_path: Path, timeout_s: float = 300.0) -> None:
+    """Until the server at base says ok (its kernels warm); SystemExit with its log's end if
+    it exits or takes longer than timeout_s."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            if get_json(base + "/api/health")["status"] == "ok":
+                return
+        except OSError:
+            pass
+        if time.monotonic() > deadline or server.poll() is not None:
+            raise SystemExit(f"the server did not start: {log_path.read_text()[-2000:]}")
+        time.sleep(0.3)
+
+
 @contextlib.contextmanager
 def served(data: Path, max_simulations: int):
     """`paperviz serve` on a free port over data, ready (kernels warm): yields its base URL;
@@ -223,16 +238,7 @@ def served(data: Path, max_simulations: int):
                                str(data), "--max-simulations", str(max_simulations)], cwd=ROOT, stdout=log,
                               stderr=subprocess.STDOUT)
     try:
-        deadline = time.monotonic() + 300
-        while True:
-            try:
-                if get_json(base + "/api/health")["status"] == "ok":
-                    break
-            except OSError:
-                pass
-            if time.monotonic() > deadline or server.poll() is not None:
-                raise SystemExit("the server did not start")
-            time.sleep(0.3)
+        wait_ready(base, server, log_path)
         yield base
     finally:
         server.terminate()
