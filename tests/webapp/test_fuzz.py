@@ -60,7 +60,7 @@ def test_schemathesis_finds_nothing(server, tmp_path):
     answer documented and matching its schema, every invalid request refused. The bodies that
     would run a trial or a fit are given invalid data only here; bench/fuzz.py gives them
     both."""
-    figures = bench_fuzz.fuzz(server, tmp_path, max_examples=8, seconds=60, seed=1, expensive_negative_only=True)
+    figures = bench_fuzz.fuzz(server, tmp_path, max_examples=8, seconds=30, seed=1, expensive_negative_only=True)
     assert figures["cases"] > 100, figures.get("output")
     assert figures["failures"] == {} and figures["errors"] == 0, figures.get("output")
 
