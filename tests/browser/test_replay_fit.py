@@ -27,7 +27,9 @@ def test_simulate_with_fitted_parameters_beside_a_robots_recording(server, pages
     assert after <= before, residual
     wait_for(lambda: "the simulation with fitted parameters" in markdown(page, "A:"), timeout_s=120)
     assert f"RMS bend {before:.3f} → {after:.3f} rad" in markdown(page, "A:")
-    wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=30)
+    # B is a whole trial on one of the server's two simulation slots, which the suite's other
+    # tabs may still hold for a while: as long to appear as the fitted run's message above.
+    wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=120)
     assert "one-handed A4 vision" in markdown(page, "B ")  # B: the closed-loop trial with the fitted values
     assert "ms" in markdown(page, "B's trigger")
     link = markdown(page, "Link to this view:")
