@@ -93,7 +93,11 @@ class ReplayPage:
         self.player: Player | None = None
         self.alignment = None
         self.closed = False
-        self._last_t: float | None = None
+        # What was last drawn: (time, revision). Every change of A, B, the alignment or the time
+        # bumps the revision under _lock, so a change made while a tick is drawing the old state
+        # (a fit's B arrives on its own thread) is drawn by the next tick, never skipped.
+        self._revision = 0
+        self._drawn: tuple[float, int] | None = None
         self._next_plot = 0.0
         self._image_time = {"a": None, "b": None}
         self._setting_time = False
@@ -295,7 +299,7 @@ class ReplayPage:
             self._set_alignment_choices()
         if t is not None:
             self.player.seek(t)
-        self._last_t = None
+        self._changed()
         if self.b is not None:
             self._say(f"**A:** {side_a.recording.label} · **B:** "
                       + ("the simulation with A's parameters: " if self._b_is_sim else "")
@@ -452,7 +456,7 @@ class ReplayPage:
         self.pick_b.value = FITTED
         if t is not None and self.player is not None:
             self.player.seek(t)
-        self._last_t = None
+        self._changed()
         values = ", ".join(f"{n} {v:.3g}" for n, v in result.values.items())
         self._say(f"**A:** {rec.label} · **B:** the simulation with fitted parameters ({values}; RMS bend "
                   f"{result.before.rms_rad:.3f} → {result.after.rms_rad:.3f} rad): {self.b.recording.label}. "
@@ -534,8 +538,7 @@ class ReplayPage:
                                 f"A's on this clock (A at {ra.trigger_s:.3f} s, B at {rb.trigger_s:.3f} s).")
         else:
             self.gap.content = "One of them has no trigger switch to compare."
-        self._last_t = None
-        self._next_plot = 0.0
+        self._changed()
 
     # ----------------------------------------------------------------------- drawing
 
@@ -552,19 +555,26 @@ class ReplayPage:
         with self._drawing:  # the loop's ticks and a seek's redraw, one at a time
             self._draw_tick()
 
+    def _changed(self) -> None:
+        """What the page shows changed: the next tick draws everything again, plots too."""
+        with self._lock:
+            self._revision += 1
+            self._next_plot = 0.0
+
     def _draw_tick(self) -> None:
         with self._lock:
-            player, a, b, alignment = self.player, self.a, self.b, self.alignment
+            player, a, b, alignment, revision = self.player, self.a, self.b, self.alignment, self._revision
         if player is None or a is None:
             return
         t = player.time_s()
         now = time.monotonic()
-        if t == self._last_t and now < self._next_plot:
+        fresh = self._drawn != (t, revision)
+        if not fresh and now < self._next_plot:
             return
         if not player.playing and self.play_button.label != "Play":
             self.play_button.label = "Play"  # it stopped at the end
         with self.client.atomic():
-            if t != self._last_t:
+            if fresh:
                 self._setting_time = True
                 self.timeline.value = round(t, 3)
                 self._setting_time = False
@@ -575,7 +585,7 @@ class ReplayPage:
             if now >= self._next_plot:
                 self._next_plot = now + PLOT_EVERY_S
                 self._draw_plots(a, b, alignment, t)
-        self._last_t = t
+        self._drawn = (t, revision)
 
     def _draw_side(self, key: str, side: Side, t: float, view: SceneView, image, status) -> None:
         rec = side.recording
