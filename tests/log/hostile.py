@@ -5,6 +5,7 @@ upload tests."""
 from __future__ import annotations
 
 import base64
+import dataclasses
 import json
 import struct
 import zlib
@@ -38,6 +39,23 @@ def tiny_message_records(n: int) -> bytes:
     """n empty messages on channel 1 (31 bytes each), built fast."""
     head = struct.Struct("<BQHIQQ")
     return b"".join(head.pack(0x05, 22, 1, i, 0, 0) for i in range(n))
+
+
+def tiny_messages_from(n: int, first: int) -> bytes:
+    """n empty messages on channel 1 logged at first, first + 1, … ns (31 bytes each)."""
+    head = struct.Struct("<BQHIQQ")
+    return b"".join(head.pack(0x05, 22, 1, i, first + i, first + i) for i in range(n))
+
+
+def millions_of_tiny_messages(per_chunk: int, chunks: int) -> list[Chunk]:
+    """Chunks one after another in time, each of per_chunk empty messages (within the
+    per-chunk limit when per_chunk is): what they add up to is the point."""
+    out = []
+    for k in range(chunks):
+        first = k * per_chunk
+        c = chunk(with_channel(tiny_messages_from(per_chunk, first)))
+        out.append(dataclasses.replace(c, message_start_time=first, message_end_time=first + per_chunk - 1))
+    return out
 
 
 def mcap(chunks: list[Chunk | bytes], *, profile: str = "", message_count: int | None = None,

@@ -6,6 +6,7 @@ the claimed size is allocated: peak Python memory stays far below it."""
 
 from __future__ import annotations
 
+import struct
 import tracemalloc
 from types import SimpleNamespace
 
@@ -20,6 +21,7 @@ from paperviz.log.reader import LogReader
 from paperviz.log.ros2 import decode_image, raw_image
 from tests.log.hostile import (MiB, big_record_file, chunk, deep_json, huge_json, image_payload, many_values_json,
                                mcap, message_records, one_message_file, png_header, tiny_message_records,
+                               millions_of_tiny_messages,
                                with_channel, zstd_stream)
 
 BUDGET = 16 * MiB  # peak Python allocation while refusing any of these files
@@ -106,6 +108,39 @@ def test_statistics_claiming_a_billion_messages_are_refused_at_the_summary(tmp_p
     s, got, _ = read_whole(write(tmp_path, mcap([chunk(one())], message_count=10 ** 9)))
     assert isinstance(s, LimitExceeded)
     assert "its statistics record claims 1000000000 messages" in str(s) and f"{MAX_MESSAGES} messages" in str(s)
+
+
+@pytest.fixture(scope="module")
+def past_the_message_limit() -> bytes:
+    """1,050,000 messages in 7 chunks of 150,000 (each within MAX_CHUNK_RECORDS), in an indexed
+    file whose statistics say 10."""
+    return mcap(millions_of_tiny_messages(150_000, 7), message_count=10)
+
+
+def test_chunks_holding_more_messages_than_a_file_may_are_refused_when_the_statistics_understate_them(
+        tmp_path, past_the_message_limit):
+    # Reading the whole file is refused at the chunk that passes MAX_MESSAGES, before its
+    # messages are handed out: a reader gets the first 900,000 and then the error.
+    path = write(tmp_path, past_the_message_limit)
+    reader = LogReader(path)
+    assert reader.summary().indexed
+    got = 0
+    with pytest.raises(LimitExceeded) as e:
+        for _ in reader.messages():
+            got += 1
+    assert got == 900_000
+    assert f"message 1050000 of the file, beyond the limit of {MAX_MESSAGES} messages (MAX_MESSAGES)" in str(e.value)
+
+
+def test_a_scan_of_more_messages_than_a_file_may_hold_stops_at_the_limit_and_says_so(tmp_path, past_the_message_limit):
+    # The same messages with no summary (the file cut before its summary): the scan stops at the
+    # chunk that passes MAX_MESSAGES; the summary is recovered and its note names the limit.
+    whole = past_the_message_limit
+    summary_start, = struct.unpack_from("<Q", whole, len(whole) - 8 - 29 + 9)  # the footer's first field
+    cut = whole[:summary_start - 13]  # the data section without its data end record, summary and footer
+    s = LogReader(write(tmp_path, cut)).summary()
+    assert s.recovered and not s.indexed and s.messages == 900_000
+    assert "MAX_MESSAGES" in s.note and "message 1050000" in s.note
 
 
 def test_a_summary_indexing_too_many_chunks_is_refused(tmp_path):

@@ -10,6 +10,7 @@ from fastapi.testclient import TestClient
 
 from paperviz.log.limits import MAX_CHUNK_INDEXES, MAX_CHUNK_RECORDS, MAX_JSON_ITEMS
 from tests.log.hostile import (MiB, chunk, deep_json, image_payload, many_values_json, mcap, message_records,
+                               millions_of_tiny_messages,
                                one_message_file, png_header, tiny_message_records, with_channel, zstd_stream)
 from tests.waiting import wait_until
 from webapp.config import Settings
@@ -46,6 +47,8 @@ HOSTILE = {
                            "decompresses to more than the 1048576 bytes it declares"),
     "tiny-messages": (lambda: mcap([chunk(with_channel(tiny_message_records(MAX_CHUNK_RECORDS + 1)))],
                                    message_count=MAX_CHUNK_RECORDS + 1), "(MAX_CHUNK_RECORDS)"),
+    "millions-of-messages": (lambda: mcap(millions_of_tiny_messages(150_000, 7), message_count=10),
+                             "(MAX_MESSAGES)"),  # each chunk within its limit; the statistics understate
     "a-billion-messages": (lambda: mcap([chunk(one())], message_count=10 ** 9), "claims 1000000000 messages"),
     "too-many-chunks": (lambda: mcap([chunk(one())], repeat_index=MAX_CHUNK_INDEXES + 1), "(MAX_CHUNK_INDEXES)"),
     "nested-json": (lambda: one_message_file(deep_json(40)), "nests deeper than the limit of 32 levels"),
