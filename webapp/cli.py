@@ -93,5 +93,6 @@ def serve(
     typer.echo(f"paperviz {url}  (live demo: {url}live · API docs: {url}docs) — Ctrl-C stops it")
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)
-    config = uvicorn.Config(create_app(settings), log_level="warning", ws_max_size=16 * 1024 * 1024)
+    config = uvicorn.Config(create_app(settings), log_level="warning", ws_max_size=16 * 1024 * 1024,
+                            timeout_graceful_shutdown=settings.stop_grace_s)
     uvicorn.Server(config).run(sockets=[sock])

@@ -32,6 +32,8 @@ class Settings(BaseSettings):
     max_upload_mb: float = Field(200.0, gt=0, le=100_000, description="Largest recording an upload may be (MB).")
     allow_uploads: bool = Field(True, description="Whether recordings may be uploaded.")
     allow_delete: bool = Field(True, description="Whether runs and uploads may be deleted (shipped samples never).")
+    stop_grace_s: float = Field(30.0, ge=0, le=3600, description="How long a stop (Ctrl-C, SIGTERM) waits for "
+                                "requests in flight, such as API runs, before it interrupts them (s).")
     cluster: str | None = Field(None, description="A Ray cluster for the live demo's simulations (ray://HOST:PORT, "
                                 "auto, local[:N]); none: local processes. Also PAPERVIZ_CLUSTER.")
 

@@ -4,17 +4,16 @@ test-artifacts/ (CI keeps that folder)."""
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import time
-import urllib.request
 from pathlib import Path
 
 import pytest
+
+from tests.net import free_port, get_json
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts"
@@ -29,17 +28,6 @@ def chromium_path() -> str:
     if not path:
         pytest.fail("the browser tests need Debian's chromium: apt-get install chromium (or set PAPERVIZ_CHROMIUM)")
     return path
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def get_json(url: str) -> dict:
-    with urllib.request.urlopen(url, timeout=5) as r:
-        return json.load(r)
 
 
 class Server:
