@@ -18,11 +18,11 @@ import threading
 from pathlib import Path
 
 import pytest
-import websockets.sync.client
 from fastapi.testclient import TestClient
 
 from paperviz.log.reader import LogReader
 from tests.waiting import wait_until
+from tests.webapp.live_tabs import viser_tab
 from webapp.config import Settings
 from webapp.main import create_app
 
@@ -110,44 +110,11 @@ def test_an_api_run_whose_worker_is_killed_fails_with_the_reason_and_the_next_ru
     assert box["response"].status_code == 201 and box["response"].json()["status"] == "finished"
 
 
-def camera_hello() -> bytes:
-    """The first message a browser's viser client sends: its camera."""
-    import msgspec.msgpack
-    from viser._messages import ViewerCameraMessage
-
-    m = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.4, 0.2), fov=1.0, near=0.01, far=100.0,
-                            image_height=800, image_width=1200, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0))
-    return msgspec.msgpack.encode(m.as_serializable_dict())
-
-
-def _viser_tab(app):
-    """A live tab: a websocket client on the scene server, reading everything it is sent."""
-    before = set(app.state.hub.sessions)
-    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{app.state.viser.get_port()}/",
-                                        subprotocols=["viser-v" + __import__("viser").__version__],
-                                        max_size=None, compression=None)
-    stop = threading.Event()
-
-    def read() -> None:
-        while not stop.is_set():
-            try:
-                ws.recv(timeout=1)
-            except TimeoutError:
-                continue
-            except Exception:
-                return
-
-    threading.Thread(target=read, daemon=True).start()
-    ws.send(camera_hello())  # viser counts a tab as connected once it has said where its camera is
-    new = wait_until(lambda: set(app.state.hub.sessions) - before)
-    return ws, stop, app.state.hub.sessions[new.pop()]
-
-
 def test_a_live_tab_whose_worker_is_killed_is_told_why_and_others_carry_on(served):
     app, c = served
-    ws1, stop1, tab = _viser_tab(app)
-    ws2, stop2, other = _viser_tab(app)
-    ws3, stop3, watcher = _viser_tab(app)
+    ws1, stop1, tab = viser_tab(app)
+    ws2, stop2, other = viser_tab(app)
+    ws3, stop3, watcher = viser_tab(app)
     try:
         tab.start()
         other.start()
@@ -244,7 +211,7 @@ def test_after_a_restart_every_run_and_upload_is_listed_and_a_crashed_run_is_int
 
 def test_run_pressed_twice_at_once_takes_one_slot_and_gives_it_back_when_the_tab_goes(served):
     app, c = served
-    ws, stop, tab = _viser_tab(app)
+    ws, stop, tab = viser_tab(app)
     try:
         presses = [threading.Thread(target=tab.start) for _ in range(2)]
         for t in presses:

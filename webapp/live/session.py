@@ -91,6 +91,9 @@ class LiveSession:
         self.watchers: set[LiveSession] = set()
         self._next_plot = 0.0
         self._pending_label = ""  # the run asked for, named before its worker says it started
+        # Starts sent to this tab's worker that it has not answered yet: a run ending then does
+        # not give the worker back (Run pressed as the last run ended starts a new one on it).
+        self._starting = 0
         self.closed = False
         self.scene = SceneView(client.scene)
         client.camera.position = (0.26, -0.36, 0.2)
@@ -192,6 +195,8 @@ class LiveSession:
         self.stop_watching()
         with self._lock:
             worker = self.worker
+            if worker is not None:
+                self._starting += 1  # before a result can give this worker back (_on_worker)
         if worker is None:
             try:
                 self._say("Starting a simulation…" if self.hub.simulations.warm.is_set()
@@ -207,6 +212,7 @@ class LiveSession:
                     self.hub.simulations.release(worker)
                     return
                 self.worker = worker
+                self._starting += 1
         self.paused = False
         self.pause_button.label = "Pause"
         label = f"{config['scenario']}, {config['paper']}, {config['trigger']}" + (f" ({preset})" if preset else "")
@@ -272,9 +278,13 @@ class LiveSession:
             with target._lock:
                 target.watchers.discard(self)
 
-    def _release(self, clean: bool = True) -> None:
+    def _release(self, clean: bool = True, unless_starting: bool = False) -> None:
+        """Give this tab's worker back (unless_starting: not if a start is on its way to it)."""
         with self._lock:
+            if unless_starting and self._starting:
+                return
             worker, self.worker = self.worker, None
+            self._starting = 0
         if worker is not None:
             if clean:
                 worker.send("stop")
@@ -301,6 +311,7 @@ class LiveSession:
         if kind == "started":
             run = RunState(payload, self._pending_label)
             with self._lock:
+                self._starting = max(0, self._starting - 1)
                 self.run = run
             for view in self._views():
                 view._show_run(run)
@@ -316,13 +327,17 @@ class LiveSession:
             for view in self._views():
                 view._draw(run, payload)
         elif kind == "result":
+            # The worker goes back first, so a Run pressed on seeing the result gets a worker
+            # (it is kept when a start is already on its way to it: that run follows).
+            self._release(unless_starting=True)
             run = self.run
             if run is not None:
                 run.result = payload
                 for view in self._views():
                     view._draw_result(run)
-            self._release()
         elif kind == "error":
+            with self._lock:
+                self._starting = max(0, self._starting - 1)
             self._say(f"**The simulation refused:** {payload}")
         elif kind == "exited":
             why = exit_reason(payload)
