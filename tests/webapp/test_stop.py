@@ -109,7 +109,10 @@ def test_a_run_still_going_past_the_grace_is_cut_off_and_listed_as_interrupted_a
     server = Served(data, grace_s=0.2)
     t, box = server.post_run_in_background()
     run_id = server.running_run()
-    wait_until(lambda: (data / "runs" / f"{run_id}.mcap.partial").exists(), timeout_s=30, every_s=0.02)
+    partial = data / "runs" / f"{run_id}.mcap.partial"
+    # Recording: its first bytes on disk (the file is empty for its first ~0.3 s, then grows
+    # ~0.7 MB/s through the ~2 s run, so the run is still going when the grace of 0.2 s ends).
+    wait_until(lambda: partial.exists() and partial.stat().st_size > 0, timeout_s=60, every_s=0.02)
     waited = server.ctrl_c()
     t.join(30)
     assert not t.is_alive() and box.get("status") != 201, box  # its client was not told it finished
