@@ -6,14 +6,11 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from tests.net import free_port, get_json
+from tests.net import Server
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts"
@@ -28,40 +25,6 @@ def chromium_path() -> str:
     if not path:
         pytest.fail("the browser tests need Debian's chromium: apt-get install chromium (or set PAPERVIZ_CHROMIUM)")
     return path
-
-
-class Server:
-    def __init__(self, data_dir: Path, max_simulations: int | None = 2, extra: tuple[str, ...] = ()) -> None:
-        self.port = free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.log_path = data_dir / "server.log"
-        self.log = open(self.log_path, "w")
-        cap = ("--max-simulations", str(max_simulations)) if max_simulations is not None else ()
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "paperviz.cli", "serve", "--port", str(self.port), "--data-dir", str(data_dir),
-             *cap, *extra], stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
-        end = time.monotonic() + 300
-        while time.monotonic() < end:
-            try:
-                if get_json(self.url + "/api/health")["status"] == "ok":
-                    return
-            except OSError:
-                pass
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"the server exited: {(data_dir / 'server.log').read_text()}")
-            time.sleep(0.3)
-        raise RuntimeError("the server did not become ready in 300 s")
-
-    def live(self) -> dict:
-        return get_json(self.url + "/api/live")
-
-    def stop(self) -> None:
-        self.proc.terminate()
-        try:
-            self.proc.wait(15)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-        self.log.close()
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.browser.conftest import Server
+from tests.net import Server
 # Two tabs, each its own simulation, end to end in chromium: here on this module's server.
 from tests.browser.test_pages import test_two_tabs_each_run_their_own_simulation  # noqa: F401
 

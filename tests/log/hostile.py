@@ -35,15 +35,12 @@ def message_records(payloads: list[bytes], channel_id: int = 1) -> bytes:
     return b.end()
 
 
-def tiny_message_records(n: int) -> bytes:
-    """n empty messages on channel 1 (31 bytes each), built fast."""
+def tiny_message_records(n: int, first: int | None = None) -> bytes:
+    """n empty messages on channel 1 (31 bytes each), built fast: all logged at 0, or at
+    first, first + 1, … ns."""
     head = struct.Struct("<BQHIQQ")
-    return b"".join(head.pack(0x05, 22, 1, i, 0, 0) for i in range(n))
-
-
-def tiny_messages_from(n: int, first: int) -> bytes:
-    """n empty messages on channel 1 logged at first, first + 1, … ns (31 bytes each)."""
-    head = struct.Struct("<BQHIQQ")
+    if first is None:
+        return b"".join(head.pack(0x05, 22, 1, i, 0, 0) for i in range(n))
     return b"".join(head.pack(0x05, 22, 1, i, first + i, first + i) for i in range(n))
 
 
@@ -53,7 +50,7 @@ def millions_of_tiny_messages(per_chunk: int, chunks: int) -> list[Chunk]:
     out = []
     for k in range(chunks):
         first = k * per_chunk
-        c = chunk(with_channel(tiny_messages_from(per_chunk, first)))
+        c = chunk(with_channel(tiny_message_records(per_chunk, first)))
         out.append(dataclasses.replace(c, message_start_time=first, message_end_time=first + per_chunk - 1))
     return out
 

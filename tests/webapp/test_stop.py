@@ -5,10 +5,8 @@ listed as interrupted with its partial log, after the restart too. Nothing is lo
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 import urllib.error
@@ -18,106 +16,90 @@ from pathlib import Path
 import pytest
 
 from paperviz.log.reader import LogReader
-from tests.net import free_port, get_json
+from tests.net import Server, get_json
 from tests.waiting import wait_until
 
-ROOT = Path(__file__).resolve().parents[2]
 RUN = {"scenario": "two-handed", "trigger": "vision", "paper": "A4"}  # ~2 s of wall time on a quiet machine
 
 
-class Served:
-    """`paperviz serve` on a free port over data_dir, ready (its health ok)."""
+def served(data_dir: Path, grace_s: float) -> Server:
+    """`paperviz serve` over data_dir with one simulation slot and this stop grace."""
+    return Server(data_dir, max_simulations=1, env={"PAPERVIZ_STOP_GRACE_S": str(grace_s)})
 
-    def __init__(self, data_dir: Path, grace_s: float) -> None:
-        self.url = f"http://127.0.0.1:{free_port()}"
-        self.log_path = data_dir.parent / f"{data_dir.name}-server.log"
-        env = {**os.environ, "PAPERVIZ_STOP_GRACE_S": str(grace_s)}
-        with open(self.log_path, "a") as log:
-            self.proc = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port",
-                                          self.url.rsplit(":", 1)[1], "--data-dir", str(data_dir),
-                                          "--max-simulations", "1"], stdout=log, stderr=subprocess.STDOUT,
-                                         cwd=ROOT, env=env)
 
-        def ready() -> bool:
-            if self.proc.poll() is not None:
-                pytest.fail(f"the server exited: {self.log_path.read_text()[-2000:]}")
-            try:
-                return get_json(self.url + "/api/health")["status"] == "ok"
-            except OSError:
-                return False
+def post_run_in_background(server: Server) -> tuple[threading.Thread, dict]:
+    box: dict = {}
 
-        wait_until(ready, timeout_s=300, every_s=0.3)
-
-    def post_run_in_background(self) -> tuple[threading.Thread, dict]:
-        box: dict = {}
-
-        def go() -> None:
-            req = urllib.request.Request(self.url + "/api/runs", data=json.dumps(RUN).encode(), method="POST",
-                                         headers={"content-type": "application/json"})
-            try:
-                with urllib.request.urlopen(req, timeout=120) as r:
-                    box["status"], box["body"] = r.status, json.load(r)
-            except urllib.error.HTTPError as e:
-                box["status"], box["body"] = e.code, e.read().decode()
-            except OSError as e:  # the connection closed under it
-                box["error"] = e
-
-        t = threading.Thread(target=go, daemon=True)
-        t.start()
-        return t, box
-
-    def running_run(self) -> str:
-        """The id of the run going on now (its record says running)."""
-        return wait_until(lambda: next((x["id"] for x in get_json(self.url + "/api/runs")["runs"]
-                                        if x["status"] == "running"), None), timeout_s=60, every_s=0.05)
-
-    def ctrl_c(self) -> float:
-        """SIGINT, as Ctrl-C sends; the seconds until the process has exited."""
-        start = time.monotonic()
-        self.proc.send_signal(signal.SIGINT)
+    def go() -> None:
+        req = urllib.request.Request(server.url + "/api/runs", data=json.dumps(RUN).encode(), method="POST",
+                                     headers={"content-type": "application/json"})
         try:
-            self.proc.wait(60)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            pytest.fail(f"the server had not stopped 60 s after Ctrl-C: {self.log_path.read_text()[-2000:]}")
-        return time.monotonic() - start
+            with urllib.request.urlopen(req, timeout=120) as r:
+                box["status"], box["body"] = r.status, json.load(r)
+        except urllib.error.HTTPError as e:
+            box["status"], box["body"] = e.code, e.read().decode()
+        except OSError as e:  # the connection closed under it
+            box["error"] = e
+
+    t = threading.Thread(target=go, daemon=True)
+    t.start()
+    return t, box
 
 
-def runs_of(served: Served) -> dict[str, dict]:
-    return {x["id"]: x for x in get_json(served.url + "/api/runs")["runs"]}
+def running_run(server: Server) -> str:
+    """The id of the run going on now (its record says running)."""
+    return wait_until(lambda: next((x["id"] for x in runs_of(server).values() if x["status"] == "running"), None),
+                      timeout_s=60, every_s=0.05)
+
+
+def ctrl_c(server: Server) -> float:
+    """SIGINT, as Ctrl-C sends; the seconds until the process has exited."""
+    start = time.monotonic()
+    server.proc.send_signal(signal.SIGINT)
+    try:
+        server.proc.wait(60)
+    except subprocess.TimeoutExpired:
+        server.stop()
+        pytest.fail(f"the server had not stopped 60 s after Ctrl-C: {server.log_path.read_text()[-2000:]}")
+    server.log.close()
+    return time.monotonic() - start
+
+
+def runs_of(server: Server) -> dict[str, dict]:
+    return {x["id"]: x for x in get_json(server.url + "/api/runs")["runs"]}
 
 
 def test_a_run_going_when_the_server_is_stopped_finishes_within_the_grace_and_is_kept(tmp_path):
     data = tmp_path / "data"
-    server = Served(data, grace_s=60)
-    t, box = server.post_run_in_background()
-    run_id = server.running_run()
-    waited = server.ctrl_c()
+    server = served(data, grace_s=60)
+    t, box = post_run_in_background(server)
+    run_id = running_run(server)
+    waited = ctrl_c(server)
     t.join(30)
     assert box.get("status") == 201 and box["body"]["id"] == run_id and box["body"]["status"] == "finished", box
     assert waited < 60
-    again = Served(data, grace_s=60)
+    again = served(data, grace_s=60)
     try:
         assert runs_of(again)[run_id]["status"] == "finished"
         assert run_id in {s["id"] for s in get_json(again.url + "/api/sessions")["sessions"]}
     finally:
-        again.ctrl_c()
+        ctrl_c(again)
 
 
 def test_a_run_still_going_past_the_grace_is_cut_off_and_listed_as_interrupted_after_the_restart(tmp_path):
     data = tmp_path / "data"
-    server = Served(data, grace_s=0.2)
-    t, box = server.post_run_in_background()
-    run_id = server.running_run()
+    server = served(data, grace_s=0.2)
+    t, box = post_run_in_background(server)
+    run_id = running_run(server)
     partial = data / "runs" / f"{run_id}.mcap.partial"
     # Recording: its first bytes on disk (the file is empty for its first ~0.3 s, then grows
     # ~0.7 MB/s through the ~2 s run, so the run is still going when the grace of 0.2 s ends).
     wait_until(lambda: partial.exists() and partial.stat().st_size > 0, timeout_s=60, every_s=0.02)
-    waited = server.ctrl_c()
+    waited = ctrl_c(server)
     t.join(30)
     assert not t.is_alive() and box.get("status") != 201, box  # its client was not told it finished
     assert waited < 30, f"the stop took {waited:.1f} s with a grace of 0.2 s"
-    again = Served(data, grace_s=60)
+    again = served(data, grace_s=60)
     try:
         record = runs_of(again)[run_id]
         assert record["status"] == "interrupted" and "server stopped" in record["reason"], record
@@ -127,4 +109,4 @@ def test_a_run_still_going_past_the_grace_is_cut_off_and_listed_as_interrupted_a
             got.write_bytes(r.read())
         assert LogReader(got).summary().recovered  # what it recorded before the stop is readable
     finally:
-        again.ctrl_c()
+        ctrl_c(again)

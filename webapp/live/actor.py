@@ -107,10 +107,6 @@ class SimActor:
     def put(self, seq: int, cmd: str, arg: Any) -> None:
         self.mail.put(seq, (cmd, arg))
 
-    def cpu_s(self) -> float:
-        """CPU time this actor's process has used, s (what a live tab costs a worker core)."""
-        return time.process_time()
-
     def take(self, wait_s: float) -> bytes | None:
         """The messages sent since the last take, pickled; None once the loop ended."""
         batch, over = self.mail.take(wait_s)
