@@ -58,6 +58,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            sims.close()  # first: what still runs when the stop's grace is over is interrupted now
             app.state.replay.close()
             app.state.fits.close()
             app.state.hub.close()

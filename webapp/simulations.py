@@ -61,12 +61,18 @@ class Simulations:
             self._spawn_spare()
 
     def close(self) -> None:
+        """The server stops: every worker ends. A busy one is killed at once (what it runs is
+        interrupted, and its caller told so, rather than left a moment to finish: a run
+        still going when a stop's grace is over is cut off, not sometimes finished); an idle
+        one is asked to quit. Closing again does nothing."""
         with self._lock:
             self._closed = True
-            workers = [w for w, _ in self._busy.values()] + self._idle
+            busy = [w for w, _ in self._busy.values()]
+            idle, self._idle = self._idle, []
             self._busy.clear()
-            self._idle = []
-        for w in workers:
+        for w in busy:
+            w.close(timeout_s=0.0)
+        for w in idle:
             w.close(timeout_s=1.0)
 
     def _spawn_spare(self) -> None:

@@ -1,5 +1,5 @@
-"""Live tabs for tests: a websocket client on the app's scene server, as a browser's viser
-client is, and the LiveSession the server made for it."""
+"""Pages for tests without a browser: a websocket client on a viser server, as a browser's
+viser client is, and (for the live demo) the LiveSession the server made for it."""
 
 from __future__ import annotations
 
@@ -20,10 +20,10 @@ def camera_hello() -> bytes:
     return msgspec.msgpack.encode(m.as_serializable_dict())
 
 
-def viser_tab(app):
-    """A live tab: a websocket client on the scene server, reading everything it is sent."""
-    before = set(app.state.hub.sessions)
-    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{app.state.viser.get_port()}/",
+def viser_client(port: int):
+    """A websocket client on the viser server at port, as a browser's page is, reading
+    everything it is sent: (the socket, an Event that stops the reading)."""
+    ws = websockets.sync.client.connect(f"ws://127.0.0.1:{port}/",
                                         subprotocols=["viser-v" + __import__("viser").__version__],
                                         max_size=None, compression=None)
     stop = threading.Event()
@@ -38,6 +38,13 @@ def viser_tab(app):
                 return
 
     threading.Thread(target=read, daemon=True).start()
-    ws.send(camera_hello())  # viser counts a tab as connected once it has said where its camera is
+    ws.send(camera_hello())  # viser counts a client as connected once it has said where its camera is
+    return ws, stop
+
+
+def viser_tab(app):
+    """A live tab: a viser client on the scene server, and the LiveSession made for it."""
+    before = set(app.state.hub.sessions)
+    ws, stop = viser_client(app.state.viser.get_port())
     new = wait_until(lambda: set(app.state.hub.sessions) - before)
     return ws, stop, app.state.hub.sessions[new.pop()]
