@@ -13,10 +13,11 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY paperviz ./paperviz
 COPY webapp ./webapp
+# What serving needs and nothing more: no test or cluster extras (a Ray image: docs/cluster.md).
 RUN pip install .
 
 # Compile every numba kernel now, into NUMBA_CACHE_DIR, so the server is ready in seconds.
-RUN python -c "from webapp.live.worker import _warm_up; _warm_up()"
+RUN python -c "from webapp.workers.worker import _warm_up; _warm_up()"
 
 # Run as a user of its own; it owns the data folder (the sample sessions to start with).
 COPY sessions/*.mcap sessions/README.md /data/

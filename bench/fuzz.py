@@ -28,17 +28,18 @@ import argparse
 import contextlib
 import json
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from collections import Counter
 from pathlib import Path
 from typing import Iterator
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from tests.net import Server  # noqa: E402  (the one way a real server is started, tests and benchmarks)
+
 PHASES = ("examples", "coverage", "fuzzing", "stateful")
 CHECKS = ("not_a_server_error", "status_code_conformance", "content_type_conformance",
           "response_headers_conformance", "response_schema_conformance", "negative_data_rejection")
@@ -47,38 +48,12 @@ EXCLUDED_PATHS = ("/replay",)
 EXPENSIVE = ("POST /api/runs", "POST /api/sessions/{session_id}/fit")
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @contextlib.contextmanager
 def serving(data_dir: Path, log_path: Path) -> Iterator[str]:
-    """`paperviz serve` on a loopback port with one simulation slot; its URL once it is warm."""
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
-    with open(log_path, "w") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port", str(port), "--data-dir",
-                                 str(data_dir), "--max-simulations", "1"], stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
-        try:
-            end = time.monotonic() + 300
-            while True:
-                with contextlib.suppress(OSError, ValueError):
-                    with urllib.request.urlopen(url + "/api/health", timeout=5) as r:
-                        if json.load(r)["status"] == "ok":
-                            break
-                if proc.poll() is not None or time.monotonic() > end:
-                    raise RuntimeError(f"the server did not start: {log_path.read_text()[-2000:]}")
-                time.sleep(0.3)
-            yield url
-        finally:
-            proc.terminate()
-            try:
-                proc.wait(15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+    """`paperviz serve` on a loopback port with one simulation slot (tests/net.py's Server: it
+    binds the port itself); its URL once it is warm."""
+    with Server(data_dir, max_simulations=1, log_path=log_path) as server:
+        yield server.url
 
 
 def fuzz(url: str, work_dir: Path, *, max_examples: int, seconds: float | None = None, seed: int = 0,

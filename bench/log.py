@@ -52,7 +52,9 @@ from paperviz.log.recorder import RecordOptions
 from paperviz.log.sessions import summarize
 from paperviz.log.schema import time_of
 from paperviz.log.writer import CHUNK_BYTES, LogWriter
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.trial import Trial
 
 MB = 1_000_000  # bytes of the output file
 TARGET_SUMMARY_MS = 200.0
@@ -226,7 +228,7 @@ def time_trials(repeats: int, folder: Path) -> dict:
             t0 = time.perf_counter()
             trial = Trial(CONFIG)
             t1, c1 = time.perf_counter(), time.process_time()
-            trial.run(record=record)  # with a record: includes the recorder's finish() and close()
+            record_trial(trial, record)  # with a record: includes the recorder's finish() and close()
             t2, c2 = time.perf_counter(), time.process_time()
             out[f"{label}_s"].append(t2 - t1)
             out[f"{label}_cpu_s"].append(c2 - c1)
@@ -247,7 +249,7 @@ def main() -> None:
         folder = Path(tmp)
         progress("recording one trial (and compiling) …")
         template = folder / "template.mcap"
-        Trial(CONFIG).run(record=template, record_options=RecordOptions())
+        record_trial(Trial(CONFIG), template, RecordOptions())
 
         progress(f"listing: summaries of {LIST_FILES} copies of the trial's log …")
         listing = time_listing(template, folder)

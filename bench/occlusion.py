@@ -27,10 +27,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from paperviz.cluster import local_executor
-from paperviz.experiment import (OCCLUSION_DURATION_S, OCCLUSION_START_S, OPERATIONS, Draw, draws,
-                                 occlusion_windows)
-from paperviz.trial import run_trial
+from paperviz.studies.executors import local_executor
+from paperviz.studies.experiment import (OCCLUSION_DURATION_S, OCCLUSION_START_S, OPERATIONS, Draw, draws,
+                                         occlusion_windows)
+from paperviz.sim.run import run_trial
 
 MODES = ("vision", "predictive")
 TARGET_KEPT = 0.95

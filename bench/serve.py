@@ -24,9 +24,7 @@ import asyncio
 import contextlib
 import json
 import re
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -40,16 +38,13 @@ import zstandard
 from viser import _messages as vm
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from tests.net import Server  # noqa: E402  (the one way a real server is started, tests and benchmarks)
+
 TARGET_UPDATES_PER_S = 30.0
 TARGET_IMAGES_PER_S = 15.0
 SHEET = b"/sheet/band"
 STATUS_TIME = re.compile(r"t = ([\d.]+) s")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def encode(message: vm.Message) -> bytes:
@@ -211,39 +206,17 @@ def get_json(url: str) -> dict:
         return json.load(r)
 
 
-def wait_ready(base: str, server: subprocess.Popen, log_path: Path, timeout_s: float = 300.0) -> None:
-    """Until the server at base says ok (its kernels warm); SystemExit with its log's end if
-    it exits or takes longer than timeout_s."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        try:
-            if get_json(base + "/api/health")["status"] == "ok":
-                return
-        except OSError:
-            pass
-        if time.monotonic() > deadline or server.poll() is not None:
-            raise SystemExit(f"the server did not start: {log_path.read_text()[-2000:]}")
-        time.sleep(0.3)
-
-
 @contextlib.contextmanager
 def served(data: Path, max_simulations: int):
-    """`paperviz serve` on a free port over data, ready (kernels warm): yields its base URL;
-    stopped after, with the server's own errors shown on stderr."""
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
-    log_path = Path(data) / "server.log"
-    log = open(log_path, "w")
-    server = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port", str(port), "--data-dir",
-                               str(data), "--max-simulations", str(max_simulations)], cwd=ROOT, stdout=log,
-                              stderr=subprocess.STDOUT)
+    """`paperviz serve` over data, ready (kernels warm), on the port it bound itself
+    (tests/net.py's Server): yields its base URL; stopped after, with the server's own errors
+    shown on stderr."""
+    server = Server(Path(data), max_simulations=max_simulations)
+    log_path = server.log_path
     try:
-        wait_ready(base, server, log_path)
-        yield base
+        yield server.url
     finally:
-        server.terminate()
-        server.wait(15)
-        log.close()
+        server.stop()
         text = log_path.read_text()
         if "Traceback" in text or "ERROR" in text:  # the server's own complaints, shown with the figures
             print("server log:\n" + text[text.find("ERROR"):][:3000], file=sys.stderr)

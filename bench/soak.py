@@ -33,9 +33,7 @@ import json
 import os
 import random
 import shutil
-import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -45,7 +43,8 @@ import urllib.request
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from serve import Client, free_port, get_json, wait_ready  # noqa: E402  (bench/serve.py: the live page's client)
+from serve import Client, get_json  # noqa: E402  (bench/serve.py: the live page's client)
+from tests.net import Server  # noqa: E402  (on sys.path through bench/serve.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sessions" / "one-handed-A5-vision.mcap"
@@ -275,15 +274,10 @@ def soak(seconds: float, n_clients: int, live_runners: int, cap: int, warmup_s: 
     data.mkdir()
     tmp.mkdir()
     shutil.copy(SAMPLE, data / SAMPLE.name)
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
-    log = open(data / "server.log", "w")
-    server = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--host", "127.0.0.1", "--port",
-                               str(port), "--data-dir", str(data), "--max-simulations", str(cap)],
-                              cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "TMPDIR": str(tmp)})
+    served = Server(data, max_simulations=cap, extra=("--host", "127.0.0.1"), env={"TMPDIR": str(tmp)})
+    base, server = served.url, served.proc
     seen: set[int] = set()  # every process the server's tree had (its workers come and go)
     try:
-        wait_ready(base, server, data / "server.log")
         started = time.monotonic()
         deadline = started + seconds
         load = Load(base, SAMPLE.stem, max_requests, seed)
@@ -318,13 +312,7 @@ def soak(seconds: float, n_clients: int, live_runners: int, cap: int, warmup_s: 
             ok &= load.request("GET /api/runs/{id}/log.mcap", "GET", f"/api/runs/{run_id}/log.mcap")[0] == 200
             complete += ok
     finally:
-        server.send_signal(signal.SIGTERM)
-        try:
-            server.wait(30)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait(10)
-        log.close()
+        served.stop(wait_s=30)
     time.sleep(1.0)
     leaked = sorted(p for p in seen if p != server.pid and alive(p))
     files = leftover_files(data, tmp)

@@ -7,7 +7,7 @@
 The sweep is the experiment's (`run_experiment`: draws of both operations, each in every
 trigger mode, one trial per task, results in a fixed order), run twice on the same
 seed: on `workers` local processes (a ProcessPoolExecutor), then as Ray tasks on a fresh
-local Ray instance with as many CPUs (`paperviz.cluster.open_executor("local:N")`). Each
+local Ray instance with as many CPUs (`paperviz.studies.executors.open_executor("local:N")`). Each
 pool first runs an untimed warm-up sweep (its workers import paperviz and load the numba
 kernels), so the figures are a warm cluster's steady state; starting Ray (`ray.init`,
 about 4 s here) is reported on its own, as `ray_start_s`.
@@ -33,8 +33,8 @@ import dataclasses
 import json
 import time
 
-from paperviz.cluster import open_executor
-from paperviz.experiment import MODES, draws, run_experiment
+from paperviz.studies.executors import open_executor
+from paperviz.studies.experiment import MODES, draws, run_experiment
 
 TARGET_OVERHEAD_MS = 50.0
 OPERATIONS = ("one-handed", "two-handed")

@@ -16,8 +16,9 @@ import os
 import statistics
 import time
 
-from paperviz.experiment import MODES, run_experiment, summarise
-from paperviz.trial import TrialConfig, run_trial
+from paperviz.studies.experiment import MODES, run_experiment, summarise
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.run import run_trial
 
 TARGET_EXPERIMENT_S = 120.0
 TARGET_RTF = 2.0  # a trial with vision, one core, both operations

@@ -37,7 +37,7 @@ from paperviz.vision.curvature import fit_spline  # noqa: E402
 from paperviz.vision.markers import MARKER_PRESETS  # noqa: E402
 from paperviz.vision.pipeline import VisionPipeline, calibrate  # noqa: E402
 from paperviz.vision.render import FrameRenderer  # noqa: E402
-from paperviz.vision.tracker import ConnectedComponentsTracker  # noqa: E402
+from paperviz.vision.tracking.baseline import ConnectedComponentsTracker  # noqa: E402
 from paperviz.vision.trigger import StraightnessTrigger  # noqa: E402
 
 REPEATS = 3
@@ -48,11 +48,12 @@ LAST_PHASE = "push"
 
 def hidden_dot_frames() -> tuple:
     """The calibration, template, (time, frame) pairs and phase starts of the hidden-dot trial."""
-    from paperviz.predictive import marker_template
-    from paperviz.trial import Trial, TrialConfig
+    from paperviz.sim.template import marker_template
+    from paperviz.sim.config import TrialConfig
+    from paperviz.sim.run import make_trial
 
     config = TrialConfig("one-handed", "predictive", "A4", occlusion=HIDDEN, occluded_marker=1)
-    trial = Trial(config)
+    trial = make_trial(config)
     names = [p.name for p in trial.program.phases]
     until = names.index(LAST_PHASE)
     frames = [(f.time_s, f.frame) for f in trial.frames() if f.frame is not None and f.phase in names[:until + 1]]
@@ -61,7 +62,7 @@ def hidden_dot_frames() -> tuple:
         i = names.index(sw.phase)
         if i + 1 < len(names):
             starts[round(sw.time_s, 6)] = names[i + 1]
-    return trial.setup.calibration, marker_template(config), frames, starts, names[0], trial.pipeline.trigger_settings
+    return trial.setup.calibration, marker_template(config), frames, starts, names[0], trial.parts.vision.pipeline.trigger_settings
 
 
 def scenario_states(preset: str = "one-handed", scenario: str = "swing-fast") -> tuple:

@@ -71,7 +71,9 @@ from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
 from paperviz import __version__
-from paperviz.trial import Trial, TrialConfig, TrialResult
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.result import TrialResult
+from paperviz.sim.trial import Trial
 
 REPO = Path(__file__).resolve().parents[1]
 OUT = REPO / "sessions" / "robot-one-handed-A4-synthetic.mcap"
@@ -86,7 +88,7 @@ IMAGE_TOPIC = "/camera/image/compressed"
 INFO_TOPIC = "/camera/camera_info"
 CAMERA_FRAME = "camera_optical_frame"
 
-# The driver's joint names → paperviz's (paperviz.trial JointSample names). The fingers are
+# The driver's joint names → paperviz's (paperviz.sim.frames JointSample names). The fingers are
 # numbered first/middle/third in paperviz; a hand driver calls them index/middle/ring, with
 # joint 0 the knuckle (MCP) and joint 1 the middle joint (PIP); the arm swings the hand about x.
 JOINT_MAP = {
@@ -160,7 +162,7 @@ def make(out: Path = OUT, config: TrialConfig = CONFIG, recording: Recording = R
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
     joint_rng, stamp_rng, noise_rng, drop_rng = streams
     trial = Trial(config)
-    camera = trial.camera
+    camera = trial.setup.camera
     start, end = recording.camera_window_s
     times, position, velocity, effort, frames = [], [], [], [], []
     names: tuple[str, ...] = ()

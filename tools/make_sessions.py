@@ -25,7 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from paperviz.log.recorder import RecordOptions
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.trial import Trial
 
 REPO = Path(__file__).resolve().parents[1]
 MAX_BYTES = 3_000_000  # each file under 3 MB (10^6 bytes)
@@ -57,7 +59,7 @@ SESSIONS = (
 
 def make(session: Session, folder: Path) -> tuple[Path, object]:
     path = folder / f"{session.name}.mcap"
-    result = Trial(session.config).run(record=path, record_options=OPTIONS)
+    result = record_trial(Trial(session.config), path, OPTIONS)
     return path, result
 
 

@@ -4,7 +4,7 @@
     .venv/bin/python tools/window_map.py --papers A4 --out /tmp/map   # a quick look
 
 For each operation (one-handed, two-handed), paper (A4, A5, B5, Letter) and orientation
-(short, long) it runs `paperviz.window.scan_window` with the operation's default grid and
+(short, long) it runs `paperviz.studies.window.scan_window` with the operation's default grid and
 1 ms refinement, all on one process pool (every core unless --workers), or as Ray tasks on a
 cluster (--cluster ray://HOST:PORT or auto, or PAPERVIZ_CLUSTER; docs/cluster.md), where
 --scans-at-once runs that many scans side by side (default: all of them on a cluster, one
@@ -28,17 +28,17 @@ import time
 from concurrent.futures import Executor, ThreadPoolExecutor
 from pathlib import Path
 
-from paperviz.cluster import RayExecutor, open_executor
+from paperviz.studies.executors import RayExecutor, open_executor
 from paperviz.errors import PaperVizError
 from paperviz.paper.spec import PRESETS
-from paperviz.trial import TrialConfig
-from paperviz.window import DEFAULT_GRIDS, RESOLUTION_S, NoVisionTrigger, outcome_colour, scan_window
+from paperviz.sim.config import TrialConfig
+from paperviz.studies.figures import plot_window_map, window_width
+from paperviz.studies.window import DEFAULT_GRIDS, RESOLUTION_S, NoVisionTrigger, scan_window
 
 REPO = Path(__file__).resolve().parents[1]
 PAPERS = tuple(p for p in ("A4", "A5", "B5", "Letter") if p in PRESETS)
 ORIENTATIONS = ("short", "long")
 SCENARIOS = ("one-handed", "two-handed")
-SKIPPED = "0.88"
 
 
 def commit() -> str:
@@ -75,7 +75,7 @@ def scan_all(scenarios, papers, orientations, pool: Executor, at_once: int = 1) 
             said = f"error: {err}"
         else:
             entry.update(scan.to_dict())
-            said = "; ".join(f"{name} {_width(s)}" for name, s in entry["switches"].items())
+            said = "; ".join(f"{name} {window_width(s)}" for name, s in entry["switches"].items())
         end = "\r" if sys.stderr.isatty() else ""
         print(f"{end}{label}: {said} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
         return entry
@@ -84,86 +84,11 @@ def scan_all(scenarios, papers, orientations, pool: Executor, at_once: int = 1) 
         return list(scans.map(lambda a: one(*a), [(i, *job) for i, job in enumerate(jobs, 1)]))
 
 
-def _width(s: dict) -> str:
-    if s["window_s"] is None:
-        return "no window"
-    lo, hi = (f"{x * 1000:+.0f}" for x in s["window_s"])
-    return f"{'≥' if any(s['open_ends']) else ''}{s['window_ms']:.0f} ms ({lo} … {hi} ms)"
-
-
 def dumps(doc: dict) -> str:
     """The JSON with a line per scan (diffable when the figure is regenerated)."""
     head = {k: v for k, v in doc.items() if k != "scans"}
     lines = ",\n".join(" " + json.dumps(s) for s in doc["scans"])
     return json.dumps(head)[:-1] + ', "scans": [\n' + lines + "\n]}\n"
-
-
-def plot_map(scans: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Patch, Rectangle
-
-    rows: list[tuple[str, str]] = []  # (scenario, trigger) in program order
-    for s in scans:
-        for name in s.get("switches", {}):
-            if (s["scenario"], name) not in rows:
-                rows.append((s["scenario"], name))
-    for scenario in dict.fromkeys(s["scenario"] for s in scans):  # an operation whose every scan failed
-        if not any(r[0] == scenario for r in rows):
-            rows.append((scenario, "?"))
-    bars = list(dict.fromkeys((s["paper"], s["orientation"]) for s in scans))
-    fig, axes = plt.subplots(len(rows), 1, figsize=(11, 1.4 + 0.42 * len(bars) * len(rows)), squeeze=False)
-    seen: dict[str, None] = {}
-    skipped = False
-    for ax, (scenario, name) in zip(axes[:, 0], rows):
-        grid = DEFAULT_GRIDS[scenario]
-        lo_ms, hi_ms = grid.from_s * 1000, grid.to_s * 1000
-        for y, (paper, orientation) in enumerate(bars):
-            entry = next((s for s in scans if (s["scenario"], s["paper"], s["orientation"]) ==
-                          (scenario, paper, orientation)), None)
-            if entry is None:
-                continue
-            scan = entry.get("switches", {}).get(name)
-            if scan is None:
-                nt = entry.get("no_trigger")
-                why = (f"no vision moment: {nt['trigger']} {'timed out' if nt['reason'] == 'timeout' else 'never reached'}"
-                       " in the vision trial" if nt else entry.get("error", "not scanned")[:90])
-                ax.text(lo_ms, y, "  " + why, va="center", fontsize=7.5, color="0.3")
-                ax.text(hi_ms + (hi_ms - lo_ms) * 0.01, y, "no scan", va="center", fontsize=7.5)
-                continue
-            xs = [o * 1000 for o in scan["offsets_s"]]
-            first = scan.get("phase_start", False)  # the lowest offset is the phase's first step
-            edges = [xs[0] if first else xs[0] - (xs[1] - xs[0]) / 2 if len(xs) > 1 else xs[0] - 1]
-            edges += [(a + b) / 2 for a, b in zip(xs, xs[1:])]
-            edges += [xs[-1] + (xs[-1] - xs[-2]) / 2 if len(xs) > 1 else xs[-1] + 1]
-            for a, b, outcome in zip(edges, edges[1:], scan["outcomes"]):
-                seen.setdefault(outcome)
-                ax.add_patch(Rectangle((a, y - 0.35), b - a, 0.7, color=outcome_colour(outcome), lw=0))
-            if scan.get("skipped_offsets_s"):  # before the phase starts: no switch possible
-                ax.add_patch(Rectangle((lo_ms, y - 0.35), edges[0] - lo_ms, 0.7, color=SKIPPED, lw=0))
-                skipped = True
-            if scan["window_s"] is not None:
-                w0, w1 = (x * 1000 for x in scan["window_s"])
-                ax.add_patch(Rectangle((w0, y - 0.42), max(w1 - w0, 0.3), 0.84, fill=False, ec="k", lw=1.2))
-            ax.text(hi_ms + (hi_ms - lo_ms) * 0.01, y, _width(scan), va="center", fontsize=7.5)
-        ax.axvline(0, color="k", ls="--", lw=0.8)
-        ax.set_xlim(lo_ms, hi_ms)
-        ax.set_ylim(len(bars) - 0.5, -0.5)
-        ax.set_yticks(range(len(bars)), [f"{p} {o}" for p, o in bars], fontsize=8)
-        ax.set_title(f"{scenario}, trigger {name}", fontsize=10, loc="left")
-        ax.set_xlabel("switch offset from the vision trigger (ms)", fontsize=8)
-    order = sorted(seen, key=lambda o: (o != "success", o))
-    handles = [Patch(color=outcome_colour(o), label=o) for o in order]
-    if skipped:
-        handles.append(Patch(color=SKIPPED, label="before the phase starts"))
-    handles.append(Patch(fill=False, ec="k", label="window (around 0)"))
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False, fontsize=8)
-    fig.suptitle("switching window per paper and orientation (the window outlined; 0 = the vision trigger)")
-    fig.tight_layout(rect=(0, 0.04, 0.9, 1))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main() -> None:
@@ -186,7 +111,7 @@ def main() -> None:
     if args.replot:
         if not out.with_suffix(".json").is_file():
             parser.error(f"--replot: {out.with_suffix('.json')} does not exist (run without --replot first)")
-        plot_map(json.loads(out.with_suffix(".json").read_text())["scans"], out.with_suffix(".png"))
+        plot_window_map(json.loads(out.with_suffix(".json").read_text())["scans"], out.with_suffix(".png"))
         return
     t0 = time.perf_counter()
     workers = args.workers or os.cpu_count() or 1
@@ -201,7 +126,7 @@ def main() -> None:
     doc = {"commit": commit(), "workers": workers, "cluster": pool.address if on_ray else None, "wall_s": round(wall, 1), "resolution_s": RESOLUTION_S,
            "grids": {s: DEFAULT_GRIDS[s].to_dict() for s in args.scenarios}, "scans": scans}
     out.with_suffix(".json").write_text(dumps(doc))
-    plot_map(scans, out.with_suffix(".png"))
+    plot_window_map(scans, out.with_suffix(".png"))
     print(f"{out.with_suffix('.png')}, {out.with_suffix('.json')}: {len(scans)} scans, "
           f"{sum(s.get('trials', 0) for s in scans)} trials in {wall:.0f} s", file=sys.stderr)
 

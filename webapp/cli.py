@@ -2,12 +2,16 @@
 in the group "paperviz.commands", so the library's CLI knows nothing of the web layer).
 
 The port is bound here, before the app starts, so a port that is taken is one clear error
-naming it, and uvicorn serves on that very socket.
+naming it, and uvicorn serves on that very socket. `--port 0` lets the system choose a free
+port: the first line printed names it, and `--port-file PATH` writes it to PATH once bound (how
+tests/net.py and the benchmarks start a server, with no free-port race).
 """
 
 from __future__ import annotations
 
+import os
 import socket
+from pathlib import Path
 from typing import Optional
 
 import typer
@@ -39,7 +43,11 @@ def bind(host: str, port: int) -> socket.socket:
 def serve(
     host: Optional[str] = typer.Option(None, help="Interface to listen on (default 127.0.0.1; 0.0.0.0: every "
                                        "interface). Also PAPERVIZ_HOST."),
-    port: Optional[int] = typer.Option(None, help="The one port the server uses (default 8000). Also PAPERVIZ_PORT."),
+    port: Optional[int] = typer.Option(None, help="The one port the server uses (default 8000; --port 0: a free one "
+                                       "the system chooses, named on the first line). Also PAPERVIZ_PORT."),
+    port_file: Optional[Path] = typer.Option(None, "--port-file", help="Write the port listened on to this file, "
+                                             "once bound (whole or not at all): a program that started the server "
+                                             "with --port 0 reads it there."),
     data_dir: Optional[str] = typer.Option(None, "--data-dir", help="Folder for runs and uploads (default sessions/). "
                                            "Also PAPERVIZ_DATA_DIR."),
     max_simulations: Optional[int] = typer.Option(None, "--max-simulations", help="Simulations at once, live and API "
@@ -65,8 +73,10 @@ def serve(
     from webapp.config import Settings
     from webapp.main import create_app
 
-    given = {k: v for k, v in {"host": host, "port": port, "data_dir": data_dir, "max_simulations": max_simulations,
-                                "cluster": cluster, "allowed_origins": allowed_origins, "allow_uploads": uploads,
+    chosen = port == 0  # the flag only: Settings (and PAPERVIZ_PORT) keep a real port
+    given = {k: v for k, v in {"host": host, "port": None if chosen else port, "data_dir": data_dir,
+                                "max_simulations": max_simulations, "cluster": cluster,
+                                "allowed_origins": allowed_origins, "allow_uploads": uploads,
                                 "allow_delete": delete}.items() if v is not None}
     try:
         settings = Settings(**given)
@@ -76,20 +86,30 @@ def serve(
             typer.echo(f"error: {name}: {e['msg']}", err=True)
         raise typer.Exit(USAGE_EXIT) from None
     if settings.cluster is not None:
-        from paperviz.cluster import ClusterError, check
+        from paperviz.studies.executors import ClusterError, check_cluster
 
         try:
-            check(settings.cluster)
+            check_cluster(settings.cluster)
         except ClusterError as err:
             _error(FAILED_EXIT, str(err))
     try:
-        sock = bind(settings.host, settings.port)
+        wanted = 0 if chosen else settings.port
+        sock = bind(settings.host, wanted)
     except OSError as err:
         reason = "is already in use" if getattr(err, "errno", None) == 98 else f"cannot be opened ({err.strerror or err})"
-        _error(FAILED_EXIT, f"port {settings.port} on {settings.host} {reason}: stop what uses it or choose another "
+        _error(FAILED_EXIT, f"port {wanted} on {settings.host} {reason}: stop what uses it or choose another "
                             "with --port")
+    bound = sock.getsockname()[1]  # the port asked for, or the one the system chose for 0
+    if port_file is not None:
+        written = port_file.with_name(port_file.name + ".tmp")
+        try:
+            written.write_text(f"{bound}\n")
+            os.replace(written, port_file)  # a reader sees the whole port or no file
+        except OSError as err:
+            sock.close()
+            _error(FAILED_EXIT, f"--port-file {port_file} cannot be written ({err.strerror or err})")
     shown = "127.0.0.1" if settings.host in ("0.0.0.0", "::") else settings.host
-    url = f"http://{shown}:{settings.port}/"
+    url = f"http://{shown}:{bound}/"
     typer.echo(f"paperviz {url}  (live demo: {url}live · API docs: {url}docs) — Ctrl-C stops it")
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)

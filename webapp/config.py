@@ -40,7 +40,7 @@ class Settings(BaseSettings):
     @field_validator("cluster", mode="before")
     @classmethod
     def _cluster(cls, value: object) -> object:
-        from paperviz.cluster import resolve_cluster
+        from paperviz.studies.executors import resolve_cluster
 
         return resolve_cluster(value) if isinstance(value, str) else value  # its form; "" → none
 

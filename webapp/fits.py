@@ -23,7 +23,9 @@ from dataclasses import dataclass, field
 from typing import Iterator
 
 from paperviz.errors import PaperVizError
-from paperviz.fit import MAX_ITERATIONS, FitResult, fit, parse_params
+from paperviz.replay.fit_target import target_of
+from paperviz.studies.fit.parameters import parse_params
+from paperviz.studies.fit.solve import MAX_ITERATIONS, FitResult, fit
 from webapp.sessions import Session, SessionStore
 
 log = logging.getLogger("paperviz.fits")
@@ -46,7 +48,7 @@ class FitCancelled(PaperVizError):
 @dataclass
 class FitJob:
     """One fit: its session, parameters and state ("running", "done" or "failed"), trials done
-    of an estimated total, the result (paperviz.fit.FitResult) or the error."""
+    of an estimated total, the result (paperviz.studies.fit.solve.FitResult) or the error."""
 
     id: str
     session_id: str
@@ -124,8 +126,8 @@ class FitJobs:
         try:
             path = self.sessions.playable(session)  # a robot's raw bag: its converted log
             with self._executor() as pool:
-                job.result = fit(path, job.params, executor=pool, progress=progress, max_iterations=job.max_iterations,
-                                 scan=job.scan)
+                job.result = fit(target_of(path), job.params, executor=pool, progress=progress,
+                                 max_iterations=job.max_iterations, scan=job.scan)
             job.status = "done"
             log.info("fit of %s (%s): %s in %d trials, %.1f s", session.id, ",".join(job.params),
                      job.result.values, job.result.evaluations, job.result.wall_s)
@@ -141,7 +143,7 @@ class FitJobs:
     @contextlib.contextmanager
     def _executor(self) -> Iterator[Executor]:
         if self.cluster:
-            from paperviz.cluster import open_executor
+            from paperviz.studies.executors import open_executor
 
             with open_executor(self.cluster) as pool:
                 yield pool

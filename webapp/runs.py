@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from paperviz.log.writer import partial_path
-from webapp.live.worker import exit_reason
+from webapp.workers.worker import exit_reason
 from webapp.simulations import Simulations
 
 ID_PATTERN = re.compile(r"^[0-9a-f]{32}$")

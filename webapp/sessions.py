@@ -29,9 +29,10 @@ from pathlib import Path
 from typing import BinaryIO, Callable
 
 from paperviz.errors import PaperVizError
-from paperviz.log.decode import MessageError, check_message
+from paperviz.log.decode import check_message
 from paperviz.log.errors import LogError
 from paperviz.log.limits import LimitExceeded
+from paperviz.log.payload import MessageError
 from paperviz.log.reader import LogReader
 from paperviz.log.sessions import SessionSummary, summarize
 
@@ -155,9 +156,10 @@ class SessionStore:
                 if out.is_file():
                     return out
                 try:
-                    from paperviz.log.ros2 import convert_for_replay
+                    from paperviz.log.ros2.upload import convert_for_replay
+                    from paperviz.sim.setup import calibration_for
 
-                    convert_for_replay(session.path, tmp)
+                    convert_for_replay(session.path, tmp, calibrate=calibration_for)
                     os.replace(tmp, out)
                     return out
                 except OSError:
@@ -254,11 +256,12 @@ class SessionStore:
         return path
 
     def _converted(self, path: Path, name: str) -> Path:
-        from paperviz.log.ros2 import convert_for_replay
+        from paperviz.log.ros2.upload import convert_for_replay
+        from paperviz.sim.setup import calibration_for
 
         out = path.with_name(path.stem + "-converted.mcap")
         try:
-            convert_for_replay(path, out)
+            convert_for_replay(path, out, calibrate=calibration_for)
         except PaperVizError as err:
             out.unlink(missing_ok=True)
             raise UploadRefused(f"{name}is a ROS 2 bag that could not be converted: {_reason(err)}") from None

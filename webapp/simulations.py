@@ -8,7 +8,7 @@ live at once, so a classroom restarting runs costs no new processes); one that d
 misbehaved is closed and a fresh one replaces it.
 
 With a cluster configured (settings.cluster, PAPERVIZ_CLUSTER) the workers are Ray actors
-on the cluster's workers instead (`webapp.live.actor.RayWorker`, the same interface) and the
+on the cluster's workers instead (`webapp.workers.actor.RayWorker`, the same interface) and the
 cap is the cluster's CPU count, unless max_simulations is set explicitly.
 """
 
@@ -21,7 +21,7 @@ import time
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any, Callable
 
-from webapp.live.worker import SimWorker
+from webapp.workers.worker import SimWorker
 
 if TYPE_CHECKING:
     from webapp.config import Settings
@@ -175,8 +175,8 @@ def open_simulations(settings: "Settings") -> Iterator[Simulations]:
         if settings.cluster is None:
             sims = Simulations(settings.max_simulations)
         else:
-            from paperviz.cluster import connect
-            from webapp.live.actor import RayWorker, cluster_cpus
+            from paperviz.studies.executors import connect
+            from webapp.workers.actor import RayWorker, cluster_cpus
 
             ray = stack.enter_context(connect(settings.cluster))
             cpus = cluster_cpus(ray)

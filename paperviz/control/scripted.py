@@ -21,7 +21,7 @@ import numpy as np
 
 from paperviz.errors import InvalidParameter
 from paperviz.hand.grip import OneHandFingers, TwoHandPads
-from paperviz.paper.control import GripControl, Keyframes
+from paperviz.paper.pinned import GripControl, Keyframes
 from paperviz.paper.model import SheetModel, build_model
 from paperviz.paper.runner import SheetRun, perturbed_rest, simulate
 from paperviz.paper.spec import PaperSpec, paper_preset

@@ -2,34 +2,33 @@
 
 One decoder per topic of `paperviz.log.schema.TOPICS` (`decode(message)` picks it by topic),
 each returning a small frozen dataclass whose arrays state their shapes, so no caller
-unpacks base64, bytes or nested JSON by hand. `series(reader, topic, start_s, end_s)` gives
-a time range of one topic as columns (lists, NaN as None), ready for `json.dumps`;
-`state_at(reader, time_s)` decodes what `LogReader.at()` finds. Both work on logs converted
-from ROS 2 bags (`paperviz convert`: joints, images, maybe curvature without ground truth).
+unpacks base64, bytes or nested JSON by hand; `state_at(reader, time_s)` decodes what
+`LogReader.at()` finds. (`paperviz.log.series` gives a time range of one topic as JSON-ready
+columns.) Both work on logs converted from ROS 2 bags (`paperviz convert`: joints, images,
+maybe curvature without ground truth).
 
 Every payload is checked before it is used: a missing field, a wrong type or shape, bad
 base64, a wrong byte count, JSON past the limits of paperviz.log.limits, an image that does
 not decode (or whose header declares more than MAX_IMAGE_PIXELS or MAX_IMAGE_BYTES) raises
-MessageError, a LogError naming the topic and the message's time,
-never another exception. Units as in docs/log-format.md: metres, radians, seconds; image
+MessageError (paperviz.log.payload), a LogError naming the topic and the message's
+time, never another exception; images are checked by their headers first
+(paperviz.log.images). Units as in docs/log-format.md: metres, radians, seconds; image
 coordinates in pixels of the stored image (EdgeBend.markers_uv: vision pixels).
 """
 
 from __future__ import annotations
 
-import base64
-import binascii
 import math
-import struct
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping
 
 import cv2
 import numpy as np
 
-from paperviz.errors import InvalidParameter
 from paperviz.log.errors import LogError
-from paperviz.log.limits import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, JsonPastLimit, loads_bounded, size_text
+from paperviz.log.images import image_problem
+from paperviz.log.limits import JsonPastLimit, loads_bounded
+from paperviz.log.payload import MessageError, _Fields, _Payload
 from paperviz.log.reader import LogMessage, LogReader
 from paperviz.log.schema import LOG_LEVELS, TOPICS
 
@@ -39,120 +38,16 @@ IMAGE_FORMATS = ("jpeg", "png")
 LEVEL_NAMES = {v: k for k, v in LOG_LEVELS.items()}
 
 
-class MessageError(LogError):
-    """A message whose payload is not what its topic's schema says: names the file (when
-    known), the topic, the message's log time and what is wrong."""
-
-    def __init__(self, message: LogMessage, problem: str) -> None:
-        self.topic = message.topic
-        self.time_ns = message.time_ns
-        where = f"the {message.topic} message at {message.time_ns / 1e9:.6f} s"
-        if message.path:
-            super().__init__(message.path, f"{where}: {problem}")
-        else:
-            super().__init__(message.topic, f"the message at {message.time_ns / 1e9:.6f} s: {problem}")
-
-
-# --------------------------------------------------------------------------- checked access
-
-
-class _Payload:
-    """A message's JSON, read field by field: anything not as expected is a MessageError."""
-
-    def __init__(self, message: LogMessage) -> None:
-        self.message = message
-        if message.encoding != "json":
-            raise self.fail(f"it is encoded as {message.encoding!r}, not JSON (convert the bag first)")
-        try:
-            self.data = loads_bounded(message.raw)
-        except (ValueError, RecursionError) as e:  # UnicodeDecodeError is a ValueError
-            raise self.fail(f"it is not valid JSON ({' '.join(str(e).split())[:120] or type(e).__name__})") from None
-        self.obj(self.data, "the message")
-
-    def fail(self, problem: str) -> MessageError:
-        return MessageError(self.message, problem)
-
-    def obj(self, value: Any, where: str) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(f"{where} is {_kind(value)}, not an object")
-        return value
-
-    def get(self, d: dict, key: str, where: str, default: Any = ...) -> Any:
-        if key in d:
-            return d[key]
-        if default is ...:
-            raise self.fail(f"{where} has no field {key!r}")
-        return default
-
-    def list(self, value: Any, where: str, length: int | None = None) -> list:
-        if not isinstance(value, list):
-            raise self.fail(f"{where} is {_kind(value)}, not a list")
-        if length is not None and len(value) != length:
-            raise self.fail(f"{where} has {len(value)} items, not {length}")
-        return value
-
-    def number(self, value: Any, where: str, nullable: bool = False) -> float:
-        """A JSON number as a float (None → NaN when nullable)."""
-        if value is None and nullable:
-            return math.nan
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(f"{where} is {_kind(value)}, not a number")
-        try:
-            return float(value)
-        except OverflowError:
-            raise self.fail(f"{where} is a number too large for a float") from None
-
-    def integer(self, value: Any, where: str, low: int | None = None, high: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(f"{where} is {_kind(value)}, not an integer")
-        if (low is not None and value < low) or (high is not None and value > high):
-            raise self.fail(f"{where} is {value}, outside {low}…{high}")
-        return value
-
-    def boolean(self, value: Any, where: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(f"{where} is {_kind(value)}, not true or false")
-        return value
-
-    def string(self, value: Any, where: str, nullable: bool = False,
-               choices: Iterable[str] | None = None) -> str | None:
-        if value is None and nullable:
-            return None
-        if not isinstance(value, str):
-            raise self.fail(f"{where} is {_kind(value)}, not a string")
-        if choices is not None and value not in choices:
-            raise self.fail(f"{where} is {value[:40]!r}, not one of {', '.join(choices)}")
-        return value
-
-    def point(self, value: Any, where: str, keys: str) -> list[float]:
-        d = self.obj(value, where)
-        return [self.number(self.get(d, k, where), f"{where}.{k}") for k in keys]
-
-    def stamp_ns(self, d: dict) -> int | None:
-        """A Foxglove `timestamp` {sec, nsec} as integer ns, or None when there is none."""
-        if "timestamp" not in d:
-            return None
-        t = self.obj(d["timestamp"], "timestamp")
-        sec = self.integer(self.get(t, "sec", "timestamp"), "timestamp.sec", 0)
-        nsec = self.integer(self.get(t, "nsec", "timestamp"), "timestamp.nsec", 0, 999_999_999)
-        return sec * 1_000_000_000 + nsec
-
-    def b64(self, value: Any, where: str) -> bytes:
-        text = self.string(value, where)
-        try:
-            return base64.b64decode(text, validate=True)
-        except (binascii.Error, ValueError) as e:
-            raise self.fail(f"{where} is not valid base64 ({e})") from None
-
-
-def _kind(value: Any) -> str:
-    if value is None:
-        return "null"
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
-            dict: "an object"}.get(type(value), type(value).__name__)
-
-
 # --------------------------------------------------------------------------- the topics
+
+
+def _j(x: float | None) -> float | None:
+    """A float for JSON: NaN and ±inf become None."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
 
 
 @dataclass(frozen=True)
@@ -378,13 +273,15 @@ class Outcome:
 @dataclass(frozen=True)
 class LogEntry:
     """/events (foxglove.Log): level 0–5 (level_name "info", "warning", "error", …), the
-    event's name ("program", "trigger", "shape", "crease", "slip", "outcome") and its text."""
+    event's name ("program", "trigger", "shape", "crease", "slip", "outcome") and its text;
+    fold: a crease's fold (None for other events, and in logs written before issue 18)."""
 
     time_ns: int
     level: int
     name: str
     message: str
     stamp_ns: int | None = None
+    fold: int | None = None
 
     @property
     def time_s(self) -> float:
@@ -427,69 +324,6 @@ def camera_image(message: LogMessage) -> CameraImage:
     stamp = p.stamp_ns(d)
     pixels = _decode_pixels(p, data, fmt)
     return CameraImage(message.time_ns, fmt, pixels, data, frame_id, stamp)
-
-
-def image_format(data: bytes) -> str | None:
-    """"jpeg" or "png" by the data's signature, None for anything else."""
-    if data.startswith(b"\xff\xd8\xff"):
-        return "jpeg"
-    if data.startswith(b"\x89PNG\r\n\x1a\n"):
-        return "png"
-    return None
-
-
-_PNG_CHANNELS = {0: 1, 2: 3, 3: 4, 4: 2, 6: 4}  # by colour type (a palette decodes to up to 4)
-
-
-def _declared_size(data: bytes, fmt: str) -> tuple[int, int, int] | None:
-    """(width, height, bytes per pixel decoded) the image's header declares, None when no
-    header says."""
-    if fmt == "png":
-        if len(data) >= 26 and data[12:16] == b"IHDR":
-            width, height, depth, colour = struct.unpack(">IIBB", data[16:26])
-            return width, height, _PNG_CHANNELS.get(colour, 4) * (2 if depth == 16 else 1)
-        return None
-    pos = 2
-    while pos + 4 <= len(data):  # JPEG segments: FF marker, then a big-endian length (itself included)
-        if data[pos] != 0xFF:
-            return None
-        marker = data[pos + 1]
-        if marker == 0xFF:  # fill byte
-            pos += 1
-            continue
-        if marker in (0x01, *range(0xD0, 0xD8)):  # standalone markers
-            pos += 2
-            continue
-        (length,) = struct.unpack(">H", data[pos + 2:pos + 4])
-        if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):  # a start of frame
-            if pos + 10 > len(data):
-                return None
-            height, width, components = struct.unpack(">HHB", data[pos + 5:pos + 10])
-            return width, height, max(components, 3)  # counted as at least 3 channels (OpenCV gives 1 or 3)
-        if marker == 0xDA or length < 2:  # the scan starts (no frame header before it) or garbage
-            return None
-        pos += 2 + length
-    return None
-
-
-def image_problem(data: bytes, fmt: str | None = None) -> str | None:
-    """Why these encoded bytes may not be decoded (not a jpeg or png, not the format given,
-    no readable header, or a header declaring an empty image or one beyond MAX_IMAGE_PIXELS
-    or MAX_IMAGE_BYTES), read from the header alone; None when they may."""
-    sniffed = image_format(data)
-    if sniffed is None:
-        return f"its {len(data)} bytes of data are not a jpeg or png image"
-    if fmt is not None and sniffed != fmt:
-        return f"its format says {fmt} but the data is a {sniffed} image"
-    size = _declared_size(data, sniffed)
-    if size is None:
-        return f"its {sniffed} data has no readable image header"
-    width, height, per_pixel = size
-    if width == 0 or height == 0 or width * height > MAX_IMAGE_PIXELS or width * height * per_pixel > MAX_IMAGE_BYTES:
-        return (f"its {sniffed} header declares a {width}×{height} image ({size_text(width * height * per_pixel)} "
-                f"decoded), which is refused (empty, or beyond the limit of {MAX_IMAGE_PIXELS} pixels "
-                f"(MAX_IMAGE_PIXELS) or {size_text(MAX_IMAGE_BYTES)} (MAX_IMAGE_BYTES))")
-    return None
 
 
 def _decode_pixels(p: _Payload, data: bytes, fmt: str) -> np.ndarray:
@@ -673,23 +507,14 @@ def outcome(message: LogMessage) -> Outcome:
     return outcome_from(p, p.data, message.time_ns)
 
 
-class _Fields(_Payload):
-    """Checked access to plain values that are not a message (a metadata record's fields)."""
-
-    def __init__(self, what: str) -> None:  # noqa: D107 - no message to read
-        self.what = what
-
-    def fail(self, problem: str) -> LogError:  # type: ignore[override]
-        return LogError(self.what, problem)
-
-
 def log_entry(message: LogMessage) -> LogEntry:
     """/events → LogEntry (level, name, message)."""
     p = _Payload(message)
     d = p.data
+    fold = p.integer(d["fold"], "fold", 0) if d.get("fold") is not None else None
     return LogEntry(message.time_ns, p.integer(p.get(d, "level", "the message"), "level", 0, 5),
                     p.string(d.get("name", ""), "name"), p.string(p.get(d, "message", "the message"), "message"),
-                    p.stamp_ns(d))
+                    p.stamp_ns(d), fold)
 
 
 DECODERS: dict[str, Callable[[LogMessage], Any]] = {
@@ -744,138 +569,6 @@ def state_at(reader: LogReader, time_s: float, topics: Iterable[str] | None = No
     decoded: topic → SheetState, CameraImage, … (topics without one are left out)."""
     wanted = [t for t in (topics if topics is not None else DECODERS) if t in DECODERS]
     return {topic: decode(m) for topic, m in reader.at(time_s, wanted).items()}
-
-
-# --------------------------------------------------------------------------- columns
-
-
-def _j(x: float | None) -> float | None:
-    """A float for JSON: NaN and ±inf become None."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def _js(values: Iterable[float]) -> list[float | None]:
-    return [_j(v) for v in values]
-
-
-def _empty_edge() -> dict:
-    return {"bend_3d": [], "bend": [], "sign": [], "found": [], "markers_found": [], "predicted": []}
-
-
-def _series_curvature(items: list[EdgeCurvature]) -> dict:
-    out: dict = {"time_s": [m.time_s for m in items], "edges": []}
-    for e in EDGES:
-        col = _empty_edge()
-        for m in items:
-            b = m.edges.get(e)
-            col["bend_3d"].append(_j(b.bend_3d) if b else None)
-            col["bend"].append(_j(b.bend) if b else None)
-            col["sign"].append(b.sign if b else None)
-            col["found"].append(b.all_found if b else None)
-            col["markers_found"].append([bool(f) for f in b.found] if b else None)
-            col["predicted"].append(bool(b.predicted.any()) if b and b.predicted is not None else None)
-        out[e] = col
-        if any(e in m.edges for m in items):
-            out["edges"].append(e)
-    out["true_bend"] = {e: [_j(m.true_bend.get(e)) for m in items] for e in EDGES}
-    out["true_curvature_per_m"] = {e: [_j(m.true_curvature_per_m.get(e)) for m in items] for e in EDGES}
-    return out
-
-
-def _series_joints(items: list[JointStates]) -> dict:
-    names: list[str] = []
-    for m in items:
-        for n in m.names:
-            if n not in names:
-                names.append(n)
-    column = {n: i for i, n in enumerate(names)}
-    out: dict = {"time_s": [m.time_s for m in items], "names": names}
-    for key in ("position", "velocity", "effort"):
-        rows = []
-        for m in items:
-            row: list[float | None] = [None] * len(names)
-            for n, v in zip(m.names, getattr(m, key)):
-                row[column[n]] = _j(v)
-            rows.append(row)
-        out[key] = rows
-    return out
-
-
-def _series_phase(items: list[PhaseShape]) -> dict:
-    return {"time_s": [m.time_s for m in items], "phase": [m.phase for m in items],
-            "shape": [m.shape for m in items], "true_shape": [m.true_shape for m in items],
-            "shape_is_held": [m.shape_is_held for m in items]}
-
-
-def _series_sheet(items: list[SheetState], path: str) -> dict:
-    grid = list(items[0].grid) if items else None
-    for m in items:
-        if list(m.grid) != grid:
-            raise LogError(path, f"the /sheet/state message at {m.time_s:.6f} s: its grid {list(m.grid)} is not "
-                                 f"the {grid} of the messages before it")
-    return {"time_s": [m.time_s for m in items], "grid": grid,
-            "positions": [np.round(m.positions.astype(np.float64), 7).tolist() for m in items]}
-
-
-def _series_tf(items: list[FrameTransforms]) -> dict:
-    frames: dict[str, dict] = {}
-    for k, m in enumerate(items):
-        for child, t in m.transforms.items():
-            f = frames.setdefault(child, {"parent": t.parent, "translation": [None] * len(items),
-                                          "quaternion": [None] * len(items)})
-            f["translation"][k] = t.translation.tolist()
-            f["quaternion"][k] = t.quaternion.tolist()
-    return {"time_s": [m.time_s for m in items], "frames": frames}
-
-
-def _series_annotations(items: list[ImageAnnotations]) -> dict:
-    return {"time_s": [m.time_s for m in items], "centres": [m.centres.tolist() for m in items],
-            "found": [m.found.tolist() for m in items], "polylines": [[p.tolist() for p in m.polylines] for m in items]}
-
-
-def _image_fields(message: LogMessage) -> tuple[str, int, str]:
-    """(format, encoded bytes, frame_id) of an image message, checked without decoding pixels."""
-    p = _Payload(message)
-    d = p.data
-    fmt = p.string(p.get(d, "format", "the message"), "format", choices=IMAGE_FORMATS)
-    return fmt, len(p.b64(p.get(d, "data", "the message"), "data")), p.string(d.get("frame_id", ""), "frame_id")
-
-
-def series(reader: LogReader, topic: str, start_s: float | None = None, end_s: float | None = None) -> dict | list:
-    """One paperviz topic over [start_s, end_s) as JSON-ready data (lists; NaN and missing
-    values as None), in time order. Columns for the sampled topics, a list of records for
-    the sparse ones (/events, /trial/trigger, /trial/outcome); the layout per topic is in
-    docs/log-format.md ("Series"). A topic the log does not have gives empty columns (or an
-    empty list). InvalidParameter for a topic that is not a paperviz topic; MessageError
-    for a bad payload."""
-    if topic not in DECODERS:
-        raise InvalidParameter("topic", topic, "one of " + ", ".join(DECODERS))
-    messages = reader.messages(topic, start_s=start_s, end_s=end_s)
-    if topic == "/camera/image":
-        fields = [(m.time_s, *_image_fields(m)) for m in messages]
-        return {"time_s": [f[0] for f in fields], "format": [f[1] for f in fields],
-                "bytes": [f[2] for f in fields], "frame_id": [f[3] for f in fields]}
-    items = [DECODERS[topic](m) for m in messages]
-    if topic == "/events":
-        return [{"time_s": m.time_s, "level": m.level, "level_name": m.level_name, "name": m.name,
-                 "message": m.message} for m in items]
-    if topic == "/trial/trigger":
-        return [{"time_s": m.time_s, "phase": m.phase, "edge": m.edge, "reason": m.reason,
-                 "trigger_time_s": _j(m.trigger_time_s)} for m in items]
-    if topic == "/trial/outcome":
-        return [{"time_s": m.time_s, **m.to_dict()} for m in items]
-    if topic == "/sheet/state":
-        return _series_sheet(items, str(reader.path))
-    return {
-        "/vision/curvature": _series_curvature,
-        "/hand/joints": _series_joints,
-        "/trial/phase": _series_phase,
-        "/tf": _series_tf,
-        "/camera/annotations": _series_annotations,
-    }[topic](items)
 
 
 def outcome_from_metadata(values: Mapping[str, str], what: str = "the paperviz.outcome record") -> Outcome:

@@ -212,15 +212,19 @@ class TrialRecorder:
     def _events(self, ns: int, events) -> None:
         for e in events:
             level, name = EVENT_LOG[e.kind]
-            self._log(ns, level, e.message, name)
             d = e.detail
+            self._log(ns, level, e.message, name, fold=int(d["fold"]) if e.kind == "crease" else None)
             if e.kind == "switch" and d["reason"] in ("trigger", "open-loop", "timeout"):
                 self.writer.write("/trial/trigger", ns, {"phase": d["phase"], "edge": d["edge"], "reason": d["reason"],
                                                          "name": d.get("trigger"), "time_s": float(e.time_s)})
 
-    def _log(self, ns: int, level: str, message: str, name: str) -> None:
-        self.writer.write("/events", ns, {"timestamp": time_of(ns), "level": LOG_LEVELS[level], "message": message,
-                                          "name": name, "file": "", "line": 0})
+    def _log(self, ns: int, level: str, message: str, name: str, fold: int | None = None) -> None:
+        """fold: a crease's fold, so a replay draws it without reading the message."""
+        entry = {"timestamp": time_of(ns), "level": LOG_LEVELS[level], "message": message, "name": name,
+                 "file": "", "line": 0}
+        if fold is not None:
+            entry["fold"] = fold
+        self.writer.write("/events", ns, entry)
 
     # -- the end
 

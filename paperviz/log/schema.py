@@ -98,7 +98,10 @@ JOINT_STATES = _object(
 LOG_LEVELS = {"unknown": 0, "debug": 1, "info": 2, "warning": 3, "error": 4, "fatal": 5}
 LOG = _object(
     {"timestamp": TIME, "level": {"type": "integer", "enum": list(LOG_LEVELS.values())}, "message": STRING,
-     "name": STRING, "file": STRING, "line": {"type": "integer", "minimum": 0}},
+     "name": STRING, "file": STRING, "line": {"type": "integer", "minimum": 0},
+     "fold": {"type": "integer", "minimum": 0,
+              "description": "a crease's fold (index into the sheet model's folds); crease events only"}},
+    required=["timestamp", "level", "message", "name", "file", "line"],  # fold: crease events only, since issue 18
     title="foxglove.Log",
 )
 

@@ -1,9 +1,11 @@
-"""The paper sheet: spec, model, state, solver, creases and shapes."""
+"""The paper sheet: spec (presets, units), model (rest state, constraints), state, the pinned
+particles the solver is given (pinned), solver + kernels (numba) + reference (numpy), creases,
+shapes A–E, runner, validation against beam theory."""
 
 from paperviz.paper.spec import PRESETS, PaperSpec, paper_preset
 from paperviz.paper.model import SheetModel, build_model
 from paperviz.paper.state import SheetState
-from paperviz.paper.control import GripControl, Keyframes
+from paperviz.paper.pinned import GripControl, Keyframes
 
 __all__ = [
     "PRESETS",

@@ -7,7 +7,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from paperviz.paper.control import GripControl
+from paperviz.paper.pinned import GripControl
 from paperviz.paper.crease import CreaseEvent, CreaseMonitor, CreaseThresholds
 from paperviz.paper.model import SheetModel
 from paperviz.paper.shapes import EdgeCurvatures, classify_bends, edge_curvatures

@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 
 from paperviz.errors import InvalidParameter, SimulationDiverged
-from paperviz.paper.control import GripControl
+from paperviz.paper.pinned import GripControl
 from paperviz.paper.kernels import air_load_kernel, batched_step_kernel, batched_work_size, colour_batches, state_bounds, step_kernel
 from paperviz.paper.model import SheetModel
 from paperviz.paper.reference import air_load_reference, substep_reference

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from paperviz.errors import PaperVizError
-from paperviz.paper.control import GripControl, Keyframes
+from paperviz.paper.pinned import GripControl, Keyframes
 from paperviz.paper.model import build_model
 from paperviz.paper.solver import step
 from paperviz.paper.spec import PaperSpec, custom_paper

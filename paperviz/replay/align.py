@@ -24,7 +24,9 @@ STRAIGHT_REASONS = ("trigger", "open-loop", "timeout")
 @dataclass(frozen=True)
 class Mark:
     """An event on a recording's timeline: time_s (s of trial time), kind (MARK_KINDS), label
-    (a few words), and what it names: the phase that ended, the shape reached, the edge."""
+    (a few words), and what it names: the phase that ended, the shape reached, the edge, the
+    fold that creased (its index among the sheet model's folds; None in a log older than
+    the crease events' `fold`, docs/log-format.md)."""
 
     time_s: float
     kind: str
@@ -32,10 +34,12 @@ class Mark:
     phase: str | None = None
     shape: str | None = None
     reason: str | None = None
+    fold: int | None = None
 
     def to_dict(self) -> dict:
         return {k: v for k, v in {"time_s": round(self.time_s, 6), "kind": self.kind, "label": self.label,
-                                  "phase": self.phase, "shape": self.shape, "reason": self.reason}.items()
+                                  "phase": self.phase, "shape": self.shape, "reason": self.reason,
+                                  "fold": self.fold}.items()
                 if v is not None}
 
 

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from paperviz.replay.align import Alignment
-
-GAP_S = 0.02  # wider holes than this in a trace are holes, not something to interpolate over
+from paperviz.studies.traces import resample
 
 
 @dataclass(frozen=True)
@@ -35,28 +34,6 @@ class Comparison:
         """Root mean square of the difference where both have data, or None."""
         d = self.difference[np.isfinite(self.difference)]
         return float(np.sqrt(np.mean(d * d))) if len(d) else None
-
-
-def resample(t: np.ndarray, y: np.ndarray, at: np.ndarray, gap_s: float = GAP_S) -> np.ndarray:
-    """y (sampled at increasing times t) at the times `at`, linearly between samples no more
-    than gap_s apart that are both finite; NaN elsewhere."""
-    t = np.asarray(t, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    at = np.asarray(at, dtype=np.float64)
-    out = np.full(len(at), np.nan)
-    ok = np.isfinite(y) & np.isfinite(t)
-    t, y = t[ok], y[ok]
-    if len(t) == 0:
-        return out
-    j = np.searchsorted(t, at, side="right")
-    lo = np.clip(j - 1, 0, len(t) - 1)
-    hi = np.clip(j, 0, len(t) - 1)
-    exact = np.abs(t[lo] - at) <= 1e-12
-    inside = (j > 0) & (j < len(t)) & (t[hi] - t[lo] <= gap_s)
-    w = np.where(inside, (at - t[lo]) / np.where(t[hi] > t[lo], t[hi] - t[lo], 1.0), 0.0)
-    out[inside] = ((1.0 - w) * y[lo] + w * y[hi])[inside]
-    out[exact] = y[lo][exact]
-    return out
 
 
 def compare(t_a: np.ndarray, y_a: np.ndarray, t_b: np.ndarray, y_b: np.ndarray, alignment: Alignment,

@@ -27,6 +27,7 @@ from paperviz.log import decode
 from paperviz.log.reader import LogReader
 from paperviz.log.sessions import SessionSummary, summarize
 from paperviz.replay.align import Mark, STRAIGHT_REASONS
+from paperviz.view.bends import BendSeries
 from paperviz.vision.curvature import sample_spline
 from paperviz.vision.trigger import StraightnessTrigger, TriggerSettings
 
@@ -34,24 +35,8 @@ EDGES = decode.EDGES
 # "phase swing-down ended at 1.356 s (trigger t)": the switch's name (t, t1, t2) since issue 11
 SWITCH = re.compile(r"^phase (?P<phase>\S+) ended at [-\d.]+ s \((?P<reason>[\w-]+)(?: (?P<name>\w+))?\)$")
 SHAPE = re.compile(r"^shape (?P<shape>[A-E])$")
-CREASE = re.compile(r"^crease at \((?P<x>[-\d.]+), (?P<y>[-\d.]+)\) m")
 SLIP = re.compile(r"^the (?P<pad>\S+) pad slipped")
 GREEN, RED, BLUE = (40, 200, 60), (230, 40, 30), (40, 110, 255)
-
-
-@dataclass(frozen=True)
-class Traces:
-    """The curvature at every vision frame: time_s (K,); seen[edge]: the camera's calibrated
-    bend (rad, NaN where not measured); true[edge]: the simulator's (NaN without it)."""
-
-    time_s: np.ndarray
-    seen: dict[str, np.ndarray]
-    true: dict[str, np.ndarray]
-
-    @property
-    def watched(self) -> tuple[str, ...]:
-        """The edges the camera measured at least once."""
-        return tuple(e for e in EDGES if np.isfinite(self.seen[e]).any())
 
 
 @dataclass(frozen=True)
@@ -95,12 +80,13 @@ class Recording:
 
     # -- loading
 
-    def _traces(self) -> Traces:
+    def _traces(self) -> BendSeries:
+        """The bend series at every vision frame (the camera's and, simulated, the truth)."""
         items = [decode.edge_curvature(m) for m in self.reader.messages("/vision/curvature")]
         t = np.array([m.time_s for m in items])
         seen = {e: np.array([m.bend_3d(e) for m in items], dtype=np.float64) for e in EDGES}
         true = {e: np.array([m.true_bend.get(e, math.nan) for m in items], dtype=np.float64) for e in EDGES}
-        return Traces(t, seen, true)
+        return BendSeries(t, seen, true)
 
     def _phases(self) -> Phases:
         items = [decode.phase_shape(m) for m in self.reader.messages("/trial/phase")]
@@ -129,7 +115,9 @@ class Recording:
                                   reason=hit["reason"]))
             elif e.name == "shape" and (hit := SHAPE.match(e.message)):
                 marks.append(Mark(e.time_s, "shape", e.message, shape=hit["shape"]))
-            elif e.name in ("trigger", "crease", "slip"):
+            elif e.name == "crease":
+                marks.append(Mark(e.time_s, "crease", e.message, fold=e.fold))
+            elif e.name in ("trigger", "slip"):
                 marks.append(Mark(e.time_s, e.name, e.message))
         if not any(m.kind == "trigger" for m in marks):
             marks.extend(self._computed_triggers())
@@ -219,12 +207,6 @@ class Recording:
         if self.summary.operation == "one-handed":
             return "beta"
         return self.traces.watched[0] if self.traces.watched else "beta"
-
-    def bend(self, edge: str) -> np.ndarray:
-        """(K,) the edge's bend on traces.time_s: the camera's, or the simulator's truth when
-        the camera did not measure it (open loop)."""
-        seen = self.traces.seen[edge]
-        return seen if np.isfinite(seen).any() else self.traces.true[edge]
 
     @cached_property
     def trigger_s(self) -> float | None:

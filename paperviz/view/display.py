@@ -6,7 +6,8 @@ wall time. `DisplayFrames` takes every TrialFrame (add) and, when the page is du
 positions, creases so far, the camera image with what vision found (when asked for), and
 every plot sample and event since the previous emit, so plots and timelines miss nothing.
 A DisplayFrame is plain numbers, arrays and bytes: it pickles small, to cross from a
-simulation process to the web server.
+simulation process to the web server. `DisplayFrameBuilder` is the one maker of them, for
+a running trial here and for a recording played back (paperviz.replay.display).
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import numpy as np
 
 from paperviz.hand.grasp import SPONGE_PAD
 from paperviz.rotation import quaternion
-from paperviz.trial import TrialFrame, TrialSetup
+from paperviz.sim.frames import TrialFrame
+from paperviz.sim.setup import TrialSetup
+from paperviz.view.bends import frame_bends
 from paperviz.vision.markers import marker_points
 from paperviz.vision.render import FrameRenderer
 from paperviz.vision.trigger import TriggerSettings
@@ -26,7 +29,6 @@ from paperviz.view.overlay import camera_overlay, encode_jpeg
 from paperviz.view.sheet import band_faces
 
 SHAPES = "ABCDE"
-EDGES = ("alpha", "beta")
 
 
 @dataclass(frozen=True)
@@ -86,13 +88,47 @@ class _Pending:
     events: list[dict] = field(default_factory=list)
 
 
-def _seen_bends(frame: TrialFrame) -> tuple[float, float]:
-    bends = {e: math.nan for e in EDGES}
-    if frame.vision is not None:
-        for obs in frame.vision.edges:
-            if obs.bend_3d is not None:
-                bends[obs.name] = float(obs.bend_3d)
-    return bends["alpha"], bends["beta"]
+class DisplayFrameBuilder:
+    """The one place a DisplayFrame is made, for the live page (DisplayFrames) and the
+    replay (replay.display): from the sheet's particles q it adds what the model of `setup`
+    gives (the curvature bands, the markers' 3D positions, the creased grid edges)."""
+
+    def __init__(self, setup: TrialSetup) -> None:
+        self.model = setup.model
+        self.layouts = setup.layouts
+        # Each fold's grid edge: its hinge's edge particles (hinge_ids columns 0 and 1).
+        self._fold_edges = self.model.hinge_ids[self.model.fold_hinges[:, 0], :2]
+        self.marker_edge = tuple(layout.edge for layout in self.layouts for _ in range(layout.count))
+
+    def build(self, *, time_s: float, phase: str, shape: str, seen_shape: str | None, particle_q: np.ndarray,
+              marker_found: np.ndarray | None, folds: list[int], slipped: tuple[str, ...],
+              pads: dict[str, tuple[tuple[float, ...], tuple[float, ...]]], fingers: np.ndarray,
+              samples: PlotSamples, events: tuple[dict, ...], image_jpeg: bytes | None = None) -> DisplayFrame:
+        """particle_q: (N, 3) positions; marker_found: (M,) whether vision found each dot (None:
+        all drawn as found); folds: the creased folds so far. Every array is a copy."""
+        q = np.asarray(particle_q, dtype=np.float64)
+        markers = np.concatenate([marker_points(self.model, q, layout) for layout in self.layouts])
+        found = np.ones(len(markers), dtype=bool) if marker_found is None else np.asarray(marker_found, dtype=bool)
+        folds = np.asarray(folds, dtype=np.int64)
+        creases = q[self._fold_edges[folds]] if len(folds) else np.zeros((0, 2, 3))
+        return DisplayFrame(
+            time_s=time_s,
+            phase=phase,
+            shape=shape,
+            seen_shape=seen_shape,
+            particle_q=q.astype(np.float32),
+            band_faces=tuple(band_faces(self.model, q)),
+            markers=markers.astype(np.float32),
+            marker_edge=self.marker_edge,
+            marker_found=found,
+            pads=pads,
+            fingers=np.asarray(fingers, dtype=np.float32).copy(),
+            creases=np.asarray(creases, dtype=np.float32),
+            slipped=tuple(slipped),
+            samples=samples,
+            events=tuple(events),
+            image_jpeg=image_jpeg,
+        )
 
 
 class DisplayFrames:
@@ -111,16 +147,12 @@ class DisplayFrames:
         self._renderer: FrameRenderer | None = None  # for frames vision did not render (open loop)
         self._creased: list[int] = []  # folds, in the order they creased
         self._slipped: list[str] = []
-        model = setup.model
-        # Each fold's grid edge: its hinge's edge particles (hinge_ids columns 0 and 1).
-        self._fold_edges = model.hinge_ids[model.fold_hinges[:, 0], :2]
-        self._marker_edge = tuple(layout.edge for layout in setup.layouts for _ in range(layout.count))
+        self._builder = DisplayFrameBuilder(setup)
 
     def add(self, frame: TrialFrame) -> None:
         if frame.camera:
-            c = frame.curvatures
-            seen = _seen_bends(frame)
-            self._pending.rows.append((frame.time_s, seen[0], seen[1], float(c.alpha_bend), float(c.beta_bend),
+            seen, true = frame_bends(frame)
+            self._pending.rows.append((frame.time_s, seen["alpha"], seen["beta"], true["alpha"], true["beta"],
                                        float(SHAPES.index(frame.shape))))
         for e in frame.events:
             self._pending.events.append({"message": e.message, **e.to_dict()})
@@ -142,15 +174,7 @@ class DisplayFrames:
         f = self._last
         if f is None:
             raise ValueError("no frame added yet")
-        setup = self.setup
-        q = f.particle_q
-        markers = np.concatenate([marker_points(setup.model, q, layout) for layout in setup.layouts])
-        if f.vision is not None:
-            found = np.concatenate([obs.track.found for obs in f.vision.edges])
-        else:
-            found = np.ones(len(markers), dtype=bool)
-        folds = np.asarray(self._creased, dtype=np.int64)
-        creases = q[self._fold_edges[folds]] if len(folds) else np.zeros((0, 2, 3))
+        found = np.concatenate([obs.track.found for obs in f.vision.edges]) if f.vision is not None else None
         rows = np.asarray(self._pending.rows, dtype=np.float64).reshape(-1, 6)
         samples = PlotSamples(*(rows[:, i].copy() for i in range(6)))
         image = None
@@ -158,20 +182,17 @@ class DisplayFrames:
         if with_image and shot is not None:
             pixels = shot.frame if shot.frame is not None else self._render(shot)
             image = encode_jpeg(camera_overlay(pixels, shot.vision, self.image_scale), self.jpeg_quality)
-        out = DisplayFrame(
+        out = self._builder.build(
             time_s=f.time_s,
             phase=f.phase,
             shape=f.shape,
             seen_shape=f.vision.shape if f.vision is not None else None,
-            particle_q=q.astype(np.float32),
-            band_faces=tuple(band_faces(setup.model, q)),
-            markers=markers.astype(np.float32),
-            marker_edge=self._marker_edge,
-            marker_found=np.asarray(found, dtype=bool),
-            pads={name: (_wxyz(p.rotation), tuple(float(x) for x in p.translation)) for name, p in f.pads.items()},
-            fingers=f.fingers.astype(np.float32),
-            creases=np.asarray(creases, dtype=np.float32),
+            particle_q=f.particle_q,
+            marker_found=found,
+            folds=self._creased,
             slipped=tuple(self._slipped),
+            pads={name: (_wxyz(p.rotation), tuple(float(x) for x in p.translation)) for name, p in f.pads.items()},
+            fingers=f.fingers,
             samples=samples,
             events=tuple(self._pending.events),
             image_jpeg=image,

@@ -17,7 +17,10 @@ import time
 from typing import Callable
 
 from paperviz.errors import InvalidParameter
-from paperviz.trial import Trial, TrialConfig, TrialResult
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.result import TrialResult
+from paperviz.sim.run import make_trial
+from paperviz.sim.trial import Trial
 from paperviz.view.display import DisplayFrame, DisplayFrames
 
 MIN_SPEED, MAX_SPEED = 0.01, 10.0
@@ -94,7 +97,7 @@ class LiveRun:
 
     def __init__(self, trial: Trial | TrialConfig, speed: float = 1.0, *, display_hz: float = 40.0,
                  image_hz: float = 20.0, clock: Callable[[], float] = time.monotonic) -> None:
-        self.trial = trial if isinstance(trial, Trial) else Trial(trial)
+        self.trial = trial if isinstance(trial, Trial) else make_trial(trial)
         self.config = self.trial.config
         self.display = DisplayFrames(self.trial.setup)
         self.clock = PlaybackClock(speed, clock)

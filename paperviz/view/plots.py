@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from paperviz.view.display import EDGES, SHAPES, PlotSamples
+from paperviz.view.bends import EDGES, decimate, mark
+from paperviz.view.display import SHAPES, PlotSamples
 
 BEND_SERIES = ("time (s)", "α bend, camera", "β bend, camera", "α bend, true", "β bend, true", "straight +",
                "straight −", "trigger fired", "hand switched", "edge not seen")
@@ -59,12 +60,8 @@ class PlotHistory:
         return len(self._all())
 
     def _kept(self, max_points: int) -> np.ndarray:
-        rows = self._all()
-        stride = max(1, math.ceil(len(rows) / max(2, max_points)))
-        keep = np.arange(0, len(rows), stride)
-        if len(rows) and keep[-1] != len(rows) - 1:
-            keep = np.append(keep, len(rows) - 1)
-        return keep
+        n = len(self._all())
+        return decimate(n, math.ceil(n / max(2, max_points)))
 
     def bend_series(self, max_points: int = 800) -> tuple[np.ndarray, ...]:
         """(time, α camera, β camera, α true, β true, +straight, −straight, trigger marks,
@@ -95,11 +92,9 @@ class PlotHistory:
     def _marks(t: np.ndarray, r: np.ndarray, at: list[tuple[float, str]]) -> np.ndarray:
         marks = np.full(len(t), np.nan)
         if len(r) and np.isfinite(t).all():
-            for time_s, edge in at:
-                i = int(np.argmin(np.abs(t - time_s)))
+            for time_s, edge in at:  # the camera's bend there, else the true one
                 col = 1 + EDGES.index(edge)
-                v = r[i, col]
-                marks[i] = v if np.isfinite(v) else r[i, col + 2]
+                mark(t, r[:, col], time_s, otherwise=r[:, col + 2], out=marks)
         return marks
 
     def shape_series(self, max_points: int = 800) -> tuple[np.ndarray, ...]:

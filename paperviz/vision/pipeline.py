@@ -18,7 +18,9 @@ from paperviz.vision.camera import Camera
 from paperviz.vision.curvature import SplineFit, fit_spline
 from paperviz.vision.markers import MarkerLayout, marker_points
 from paperviz.vision.predictor import MarkerPredictor, Prediction
-from paperviz.vision.tracker import SelfWindowTracker, TrackerSettings, TrackResult, check_frame
+from paperviz.vision.tracking.self_window import SelfWindowTracker
+from paperviz.vision.tracking.settings import TrackerSettings, check_frame
+from paperviz.vision.tracking.state import TrackResult
 from paperviz.vision.trigger import StraightnessTrigger, TriggerEvent, TriggerSettings
 
 CALIBRATION_BEND_RAD = 0.2  # the small synthetic bend the calibration measures

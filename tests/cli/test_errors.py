@@ -6,7 +6,8 @@ from __future__ import annotations
 import pytest
 from typer.testing import CliRunner
 
-from paperviz.cli import FAILED_EXIT, USAGE_EXIT, app
+from paperviz.cli import app
+from paperviz.cli.common import FAILED_EXIT, USAGE_EXIT
 
 runner = CliRunner()
 
@@ -19,11 +20,11 @@ def no_work(monkeypatch):
         raise AssertionError("the work started before the error was found")
 
     import paperviz.control.scripted
-    import paperviz.experiment
-    import paperviz.trial
+    import paperviz.studies.experiment
+    import paperviz.sim.run
 
-    monkeypatch.setattr(paperviz.trial, "run_trial", ran)
-    monkeypatch.setattr(paperviz.experiment, "run_experiment", ran)
+    monkeypatch.setattr(paperviz.sim.run, "make_trial", ran)
+    monkeypatch.setattr(paperviz.studies.experiment, "run_experiment", ran)
     monkeypatch.setattr(paperviz.control.scripted, "run_two_hand", ran)
     monkeypatch.setattr(paperviz.control.scripted, "run_one_hand", ran)
 

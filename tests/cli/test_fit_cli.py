@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-import paperviz.fit
+import paperviz.studies.fit.solve
 from paperviz.cli import app
 
 runner = CliRunner()
@@ -21,7 +21,7 @@ def no_fit(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("a fit ran")
 
-    monkeypatch.setattr(paperviz.fit, "fit", boom)
+    monkeypatch.setattr(paperviz.studies.fit.solve, "fit", boom)
 
 
 @pytest.mark.parametrize("args, start", [

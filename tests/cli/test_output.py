@@ -12,7 +12,8 @@ import pytest
 from rich.table import Table
 from typer.testing import CliRunner
 
-from paperviz.cli import app, stdout_console
+from paperviz.cli import app
+from paperviz.cli.common import stdout_console
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[2]

@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from paperviz.cli import app
 from paperviz.log.reader import LogReader
-from paperviz.run_options import RunOptions
-from paperviz.trial import TrialConfig
+from paperviz.sim.options import RunOptions
+from paperviz.sim.config import TrialConfig
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[2]

@@ -11,8 +11,8 @@ from pydantic import ValidationError
 
 from paperviz.control.program import TriggerMode
 from paperviz.paper.spec import PRESETS
-from paperviz.run_options import RunOptions, allowed, field_errors
-from paperviz.trial import TrialConfig
+from paperviz.sim.options import RunOptions, allowed, field_errors
+from paperviz.sim.config import TrialConfig
 
 
 def errors(body: object) -> dict[str, str]:

@@ -7,9 +7,9 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-import paperviz.window
+import paperviz.studies.window
 from paperviz.cli import app
-from paperviz.window import Grid, TriggerScan, WindowScan
+from paperviz.studies.window import Grid, TriggerScan, WindowScan
 
 runner = CliRunner()
 
@@ -19,7 +19,7 @@ def no_trials(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("a trial ran")
 
-    monkeypatch.setattr(paperviz.window, "scan_window", boom)
+    monkeypatch.setattr(paperviz.studies.window, "scan_window", boom)
 
 
 @pytest.mark.parametrize("args, start", [
@@ -63,7 +63,7 @@ def test_the_human_output_has_a_table_and_the_window_line(monkeypatch):
     scan = WindowScan(scenario="one-handed", paper="A4", orientation="long", grid=Grid(-0.02, 0.04, 0.02),
                       resolution_s=0.001, vision={"success": True, "failure": None, "shape_sequence": ["D", "A"]},
                       switches={"t": t}, trials=9, wall_s=1.0)
-    monkeypatch.setattr(paperviz.window, "scan_window", lambda *a, **k: scan)
+    monkeypatch.setattr(paperviz.studies.window, "scan_window", lambda *a, **k: scan)
     result = runner.invoke(app, ["window", "--scenario", "one-handed"])
     assert result.exit_code == 0, result.output
     assert "t: window −12 ms … +38 ms (50 ms wide) around the vision trigger at 1.392 s" in result.stdout

@@ -115,10 +115,10 @@ def test_the_push_does_not_stretch_the_gripped_edge():
     """Middle finger up 19.5 mm, corners down 19.5 mm (A4's 39 mm push): with the corner
     pads fixed in x the edge between the fingers would be stretched by ~4 % (paper yields
     below 1 %); drawing the sheet inward, the held sheet settles with its edge unstretched."""
-    from paperviz.paper.control import GripControl, Keyframes
+    from paperviz.paper.pinned import GripControl, Keyframes
     from paperviz.paper.solver import step
     from paperviz.paper.state import SheetState
-    from paperviz.trial_setup import TrialConfig
+    from paperviz.sim.config import TrialConfig
 
     model = build_model(TrialConfig(scenario="one-handed").spec().with_(substeps=48))  # stretching converged
     fingers = OneHandFingers.on(model)

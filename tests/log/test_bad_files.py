@@ -25,7 +25,9 @@ from typer.testing import CliRunner
 from paperviz.cli import app
 from paperviz.log.errors import LogError
 from paperviz.log.reader import LogReader
-from paperviz.trial import TrialConfig, run_trial
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.run import make_trial
 
 HUGE = 1 << 62
 
@@ -49,7 +51,7 @@ class Recording:
 @pytest.fixture(scope="module")
 def rec(tmp_path_factory) -> Recording:
     path = tmp_path_factory.mktemp("bad") / "trial.mcap"
-    run_trial(TrialConfig("one-handed", "open-loop", "A4"), record=path)
+    record_trial(make_trial(TrialConfig("one-handed", "open-loop", "A4")), path)
     data = path.read_bytes()
     with open(path, "rb") as f:
         reader = make_reader(f)

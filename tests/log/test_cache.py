@@ -13,14 +13,16 @@ import paperviz.log.records as records_module
 from paperviz.errors import InvalidParameter
 from paperviz.log.errors import LogError
 from paperviz.log.reader import DEFAULT_CACHE_BYTES, LogReader
-from paperviz.trial import TrialConfig, run_trial
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.run import make_trial
 
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     """A short real trial (open loop, ≈2.6 s, several chunks): (path, result)."""
     path = tmp_path_factory.mktemp("cache") / "trial.mcap"
-    result = run_trial(TrialConfig("one-handed", "open-loop", "A4"), record=path)
+    result = record_trial(make_trial(TrialConfig("one-handed", "open-loop", "A4")), path)
     return path, result
 
 

@@ -15,12 +15,16 @@ import pytest
 
 from paperviz.errors import InvalidParameter
 from paperviz.log import decode as D
-from paperviz.log.decode import MessageError, decode, series, state_at
+from paperviz.log.decode import decode, state_at
 from paperviz.log.errors import LogError
+from paperviz.log.payload import MessageError
 from paperviz.log.reader import LogMessage, LogReader
 from paperviz.log.schema import TOPICS, time_of
+from paperviz.log.series import series
 from paperviz.log.writer import LogWriter
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.trial import Trial
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +32,7 @@ def recorded(tmp_path_factory):
     """One recorded one-handed A4 vision trial: (path, trial, result)."""
     path = tmp_path_factory.mktemp("decode") / "one-handed.mcap"
     trial = Trial(TrialConfig("one-handed", "vision", "A4"))
-    result = trial.run(record=path)
+    result = record_trial(trial, path)
     return path, trial, result
 
 
@@ -394,7 +398,7 @@ def test_a_bad_message_in_a_log_stops_its_series_with_the_file_topic_and_time(tm
 
 
 def test_a_converted_robot_bag_decodes_and_gives_its_series(write_bag, tmp_path):
-    from paperviz.log.ros2 import import_bag
+    from paperviz.log.ros2.convert import import_bag
 
     t0, ms = 1_700_000_000_000_000_000, 1_000_000
     picture = np.random.default_rng(3).integers(0, 256, (24, 32, 3), dtype=np.uint8)

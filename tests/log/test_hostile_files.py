@@ -13,12 +13,13 @@ from types import SimpleNamespace
 import lz4.frame
 import pytest
 
-from paperviz.log.decode import MessageError, camera_image, phase_shape
+from paperviz.log.decode import camera_image, phase_shape
 from paperviz.log.errors import LogError
 from paperviz.log.limits import (MAX_CHUNK_INDEXES, MAX_CHUNK_RECORDS, MAX_JSON_BYTES, MAX_JSON_ITEMS,
                                  MAX_MERGE_MESSAGES, MAX_MESSAGES, LimitExceeded)
+from paperviz.log.payload import MessageError
 from paperviz.log.reader import LogReader
-from paperviz.log.ros2 import decode_image, raw_image
+from paperviz.log.ros2.messages import decode_image, raw_image
 from tests.log.hostile import (MiB, big_record_file, chunk, deep_json, huge_json, image_payload, many_values_json,
                                mcap, message_records, one_message_file, png_header, tiny_message_records,
                                millions_of_tiny_messages,
@@ -229,7 +230,7 @@ def _header():
 def test_a_bag_image_declaring_absurd_dimensions_stops_the_import_naming_the_topic(write_bag, tmp_path, ros_type,
                                                                                    message, words):
     from paperviz.log.errors import BagImportError
-    from paperviz.log.ros2 import import_bag
+    from paperviz.log.ros2.convert import import_bag
     from paperviz.log.writer import partial_path
 
     bag = write_bag("absurd.mcap", [("/cam", ros_type, message, 1_000_000_000)])
@@ -241,7 +242,7 @@ def test_a_bag_image_declaring_absurd_dimensions_stops_the_import_naming_the_top
 
 
 def test_a_bag_whose_chunk_claims_gigabytes_is_refused_before_the_mcap_reader_decompresses_it(tmp_path):
-    from paperviz.log.ros2 import bag_topics
+    from paperviz.log.ros2.bag import bag_topics
 
     bag = write(tmp_path, mcap([chunk(one(), declared=4 << 30)], profile="ros2"))
     with pytest.raises(LimitExceeded, match=r"the chunk at byte 36 claims 4294967296 bytes \(4.0 GiB\) uncompressed"):

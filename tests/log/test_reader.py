@@ -22,7 +22,9 @@ from paperviz.cli import app
 from paperviz.log.reader import LogReader
 from paperviz.log.schema import TOPICS
 from paperviz.log.writer import partial_path
-from paperviz.trial import TrialConfig, run_trial
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.run import make_trial
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = TrialConfig("one-handed", "open-loop", "A4")
@@ -32,7 +34,7 @@ CONFIG = TrialConfig("one-handed", "open-loop", "A4")
 def recording(tmp_path_factory):
     """One short real trial (≈2.6 s of sim time), recorded: (path, result)."""
     path = tmp_path_factory.mktemp("reader") / "trial.mcap"
-    result = run_trial(CONFIG, record=path)
+    result = record_trial(make_trial(CONFIG), path)
     return path, result
 
 
@@ -213,7 +215,9 @@ def test_a_file_in_no_time_order_still_reads_in_time_order(recording, tmp_path):
 
 CHILD = """
 import os, signal, sys
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.trial import Trial
 
 trial = Trial(TrialConfig("one-handed", "open-loop", "A4"))
 frames = trial.frames
@@ -225,7 +229,7 @@ def killed_at(*args, **kwargs):
         yield frame
 
 trial.frames = killed_at
-trial.run(record=sys.argv[1])
+record_trial(trial, sys.argv[1])
 """
 
 

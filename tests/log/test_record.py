@@ -14,14 +14,16 @@ from paperviz.log.reader import LogReader
 from paperviz.log.schema import TOPICS
 from paperviz.log.writer import LogWriter, partial_path
 from paperviz.errors import InvalidParameter
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.recording import record_trial
+from paperviz.sim.trial import Trial
 from tests.sequences import swing_locked_a
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "one-handed.mcap"
     trial = Trial(TrialConfig("one-handed", "vision", "A4"))
-    result = trial.run(record=path)
+    result = record_trial(trial, path)
     return path, trial, result
 
 
@@ -121,6 +123,7 @@ def test_every_message_on_a_well_known_topic_validates_against_foxglove_schemas(
     path, _, _ = recorded
     folder = shared_data / "foxglove-schemas"
     validators = {}
+    own = {}
     counts = {}
     for m in all_messages(path):
         topic = TOPICS[m.topic]
@@ -130,7 +133,11 @@ def test_every_message_on_a_well_known_topic_validates_against_foxglove_schemas(
                 validators[name] = jsonschema.Draft202012Validator(json.loads((folder / f"{name}.json").read_text()))
             validators[name].validate(m.data)
             counts[name] = counts.get(name, 0) + 1
-        jsonschema.validate(m.data, topic.schema)  # and every message against the schema in the file
+        if m.topic not in own:  # and every message against the schema in the file (checked once, as validate() does)
+            cls = jsonschema.validators.validator_for(topic.schema)
+            cls.check_schema(topic.schema)
+            own[m.topic] = cls(topic.schema)
+        own[m.topic].validate(m.data)
     assert set(counts) == {"CompressedImage", "ImageAnnotations", "FrameTransforms", "JointStates", "Log"}
 
 
@@ -156,7 +163,7 @@ def test_a_trial_that_raises_leaves_the_partial_file_for_the_reader(tmp_path, mo
 
     monkeypatch.setattr(trial, "frames", failing)
     with pytest.raises(KeyboardInterrupt):
-        trial.run(record=path)
+        record_trial(trial, path)
     assert not path.exists() and partial_path(path).exists()
     s = LogReader(partial_path(path)).summary()
     assert s.recovered and not s.indexed and "recovered" in s.note
@@ -178,7 +185,7 @@ def test_the_writer_refuses_unknown_topics_bad_times_and_names(tmp_path):
 def test_recording_does_not_change_the_trial_even_with_camera_noise(tmp_path):
     config = TrialConfig("one-handed", "vision", "A4", noise_sigma=4.0)
     plain = Trial(config).run().to_dict()
-    recorded = Trial(config).run(record=tmp_path / "noisy.mcap").to_dict()
+    recorded = record_trial(Trial(config), tmp_path / "noisy.mcap").to_dict()
     for r in (plain, recorded):
         r.pop("timings")
     assert recorded == plain
@@ -186,7 +193,7 @@ def test_recording_does_not_change_the_trial_even_with_camera_noise(tmp_path):
 
 def test_an_open_loop_recording_still_stores_camera_images(tmp_path):
     path = tmp_path / "open.mcap"
-    Trial(TrialConfig("two-handed", "open-loop", "A4")).run(record=path)
+    record_trial(Trial(TrialConfig("two-handed", "open-loop", "A4")), path)
     s = LogReader(path).summary()
     assert s.topic("/camera/image").messages >= 50 * s.duration_s - 2
     assert s.topic("/camera/annotations") is None  # no vision ran: nothing to annotate

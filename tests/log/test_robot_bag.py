@@ -26,9 +26,13 @@ from mcap_ros2.decoder import DecoderFactory
 
 from paperviz.log.errors import BagImportError
 from paperviz.log.reader import LogReader
-from paperviz.log.ros2 import NothingToImport, VisionSetup, convert_for_replay, import_bag
+from paperviz.log.ros2.convert import import_bag
+from paperviz.log.ros2.options import NothingToImport, VisionSetup
+from paperviz.log.ros2.upload import convert_for_replay
 from paperviz.log.writer import partial_path
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.setup import calibration_for
+from paperviz.sim.trial import Trial
 
 REPO = Path(__file__).resolve().parents[2]
 BAG = REPO / "sessions" / "robot-one-handed-A4-synthetic.mcap"
@@ -82,7 +86,7 @@ def label(bag):
 @pytest.fixture(scope="module")
 def converted(tmp_path_factory):
     out = tmp_path_factory.mktemp("replay") / "robot-replay.mcap"
-    return convert_for_replay(BAG, out), out
+    return convert_for_replay(BAG, out, calibrate=calibration_for), out
 
 
 def stamps_s(bag, label, topic: str) -> np.ndarray:
@@ -244,7 +248,8 @@ def test_import_bag_on_the_robot_bag_keeps_its_contract(tmp_path, bag):
 
 
 def test_a_given_calibration_wins_over_the_label(tmp_path):
-    report = convert_for_replay(BAG, tmp_path / "two.mcap", vision=VisionSetup("two-handed", "A4"))
+    report = convert_for_replay(BAG, tmp_path / "two.mcap", vision=VisionSetup("two-handed", "A4"),
+                                calibrate=calibration_for)
     assert report.vision == VisionSetup("two-handed", "A4")
     assert json.loads(LogReader(tmp_path / "two.mcap").summary().metadata["vision"])["scenario"] == "two-handed"
 
@@ -255,7 +260,7 @@ def test_a_given_calibration_wins_over_the_label(tmp_path):
 def test_a_real_bag_without_robot_topics_is_refused_with_how_to_convert_by_hand(shared_data, tmp_path):
     out = tmp_path / "talker.mcap"
     with pytest.raises(BagImportError) as err:
-        convert_for_replay(shared_data / "rosbag2" / "talker.mcap", out)
+        convert_for_replay(shared_data / "rosbag2" / "talker.mcap", out, calibrate=calibration_for)
     assert isinstance(err.value, NothingToImport)
     text = str(err.value)
     assert "nothing to replay" in text and "/rosout" in text  # what it holds
@@ -279,7 +284,7 @@ def test_frames_without_a_label_come_without_curvature_and_a_note_says_how_to_ad
          T0 + 2 * MS),
     ])
     out = tmp_path / "unlabelled-replay.mcap"
-    report = convert_for_replay(path, out)
+    report = convert_for_replay(path, out, calibrate=calibration_for)
     assert report.curvature == "no-calibration" and not report.synthetic
     assert any("--scenario" in n and "paperviz convert" in n for n in report.notes)
     # stamps on the log's clock: the log keeps them, from the earliest
@@ -295,7 +300,7 @@ def test_stamps_on_another_clock_fall_back_to_log_times(write_bag, tmp_path):
         ("/joint_states", JOINT_STATE, {"header": _header(42 * 10**9 + k * MS), "name": ["wrist"],
                                         "position": [0.1 * k], "velocity": [], "effort": []}, T0 + k * MS)
         for k in range(3)])
-    report = convert_for_replay(path, tmp_path / "device-clock-replay.mcap")
+    report = convert_for_replay(path, tmp_path / "device-clock-replay.mcap", calibrate=calibration_for)
     assert report.clock == "log" and report.start_ns == T0
     assert any("another clock" in n for n in report.notes)
     assert [m.time_ns for m in LogReader(tmp_path / "device-clock-replay.mcap").messages()] == [0, MS, 2 * MS]
@@ -307,4 +312,4 @@ def test_two_joint_topics_are_refused_with_how_to_choose(write_bag, tmp_path):
                               "effort": []}, T0)
         for topic in ("/left/joint_states", "/right/joint_states")])
     with pytest.raises(BagImportError, match=r"2 joint-state topics.*paperviz convert two-arms\.mcap.*--joints-topic"):
-        convert_for_replay(path, tmp_path / "out.mcap")
+        convert_for_replay(path, tmp_path / "out.mcap", calibrate=calibration_for)

@@ -20,15 +20,12 @@ from paperviz.cli import app
 from paperviz.errors import InvalidParameter
 from paperviz.log.errors import BagImportError, LogError
 from paperviz.log.reader import LogReader
-from paperviz.log.ros2 import (
-    ImportOptions,
-    VisionSetup,
-    bag_topics,
-    check_bag,
-    compressed_format,
-    import_bag,
-)
+from paperviz.log.ros2.bag import bag_topics, check_bag
+from paperviz.log.ros2.convert import import_bag
+from paperviz.log.ros2.messages import compressed_format
+from paperviz.log.ros2.options import ImportOptions, VisionSetup
 from paperviz.log.writer import LogWriter, partial_path
+from paperviz.sim.setup import calibration_for
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 COMPRESSED = "sensor_msgs/msg/CompressedImage"
@@ -92,7 +89,8 @@ def pattern(h: int = 48, w: int = 64, channels: int = 0, dtype=np.uint8) -> np.n
 def bent_sheet_frames(bend_rad: float, frames: int = 25) -> list[np.ndarray]:
     """Frames of the two-handed A4 trial's camera watching the sheet roll from flat until its
     α edge turns by bend_rad (> 0: convex toward the top side), rendered by FrameRenderer."""
-    from paperviz.trial_setup import TrialConfig, describe
+    from paperviz.sim.config import TrialConfig
+    from paperviz.sim.setup import describe
     from paperviz.vision.render import FrameRenderer
 
     setup = describe(TrialConfig(scenario="two-handed", paper="A4"))
@@ -248,7 +246,7 @@ def test_vision_adds_curvature_with_the_sign_of_the_bend(write_bag, tmp_path, sh
     bag = write_bag("bent.mcap", [("/camera/image/compressed", COMPRESSED, compressed_image(png(f), "png"),
                                    T0 + i * 2 * MS) for i, f in enumerate(frames)])
     out = tmp_path / "bent-log.mcap"
-    report = import_bag(bag, out, ImportOptions(vision=VisionSetup("two-handed", "A4")))
+    report = import_bag(bag, out, ImportOptions(vision=VisionSetup("two-handed", "A4"), calibrate=calibration_for))
 
     log = messages(out)
     curvature = log["/vision/curvature"]
@@ -277,7 +275,7 @@ def test_frames_of_another_size_than_the_calibrated_camera_are_an_error(write_ba
     bag = write_bag("small.mcap", [("/cam", IMAGE, raw_image(pattern(), "mono8"), T0)])
     out = tmp_path / "small-log.mcap"
     with pytest.raises(BagImportError, match=r"64×48 frame.*800×600") as err:
-        import_bag(bag, out, ImportOptions(vision=VisionSetup("two-handed", "A4")))
+        import_bag(bag, out, ImportOptions(vision=VisionSetup("two-handed", "A4"), calibrate=calibration_for))
     assert err.value.topic == "/cam"
     assert not out.exists() and not partial_path(out).exists()
 

@@ -16,7 +16,7 @@ from mcap.writer import CompressionType, Writer
 import paperviz.log.records as records_module
 from paperviz.log.errors import LogError
 from paperviz.log.reader import LogReader
-from paperviz.log.ros2 import import_bag
+from paperviz.log.ros2.convert import import_bag
 from paperviz.log.sessions import SessionSummary, summarize
 from paperviz.log.writer import LogWriter, partial_path
 

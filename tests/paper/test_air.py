@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from paperviz.paper.control import GripControl, Keyframes
+from paperviz.paper.pinned import GripControl, Keyframes
 from paperviz.paper.kernels import air_load_kernel
 from paperviz.paper.model import build_model
 from paperviz.paper.reference import air_load_reference

@@ -7,7 +7,8 @@ import pytest
 
 from paperviz.errors import InvalidParameter
 from paperviz.replay.align import Mark, align, anchor_time, anchors
-from paperviz.replay.compare import compare, resample
+from paperviz.replay.compare import compare
+from paperviz.studies.traces import resample
 
 A = [Mark(0.5, "switch", "grasp ended", phase="grasp", reason="duration"),
      Mark(1.2, "shape", "shape C", shape="C"),

@@ -23,10 +23,11 @@ def one_handed():
 
 @pytest.fixture(scope="module")
 def robot(tmp_path_factory):
-    from paperviz.log.ros2 import convert_for_replay
+    from paperviz.log.ros2.upload import convert_for_replay
+    from paperviz.sim.setup import calibration_for
 
     out = tmp_path_factory.mktemp("robot") / "robot.mcap"
-    convert_for_replay(SESSIONS / "robot-one-handed-A4-synthetic.mcap", out)
+    convert_for_replay(SESSIONS / "robot-one-handed-A4-synthetic.mcap", out, calibrate=calibration_for)
     return Recording(out)
 
 

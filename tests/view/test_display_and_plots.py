@@ -7,8 +7,9 @@ import pickle
 import numpy as np
 import pytest
 
-from paperviz.control.what_if import what_if
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.what_if import what_if
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.trial import Trial
 from paperviz.view.display import DisplayFrames, SceneSetup
 from paperviz.view.plots import NOT_SEEN_AT, PlotHistory
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from paperviz.errors import InvalidParameter
-from paperviz.trial import TrialConfig
+from paperviz.sim.config import TrialConfig
 from paperviz.view.live import MAX_LAG_S, LiveRun, PlaybackClock
 
 

@@ -8,7 +8,8 @@ import pytest
 
 from paperviz.paper.model import build_model
 from paperviz.paper.spec import paper_preset
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.trial import Trial
 from paperviz.view.overlay import BLUE, GREEN, RED, camera_overlay, encode_jpeg
 from paperviz.view.sheet import BAND_COLORS, BAND_EDGES_PER_M, band_faces, node_curvature, triangle_bands
 

@@ -9,7 +9,9 @@ import pytest
 from paperviz.log.decode import edge_curvature
 from paperviz.log.reader import LogReader
 from paperviz.log.recorder import RecordOptions, TrialRecorder
-from paperviz.trial import Trial, TrialConfig
+from paperviz.sim.config import TrialConfig
+from paperviz.sim.run import make_trial
+from paperviz.sim.trial import Trial
 from paperviz.vision.markers import marker_points
 
 # The nominal one-handed A4 trial, a fingertip over the second dot from 40 ms into the swing
@@ -30,7 +32,7 @@ def vision():
 def predictive(tmp_path_factory):
     """The predictive trial, recorded, with every frame's dots beside where they truly were."""
     path = tmp_path_factory.mktemp("predictive") / "hidden.mcap"
-    trial = Trial(_config("predictive"))
+    trial = make_trial(_config("predictive"))
     recorder = TrialRecorder(trial.setup, path, RecordOptions())
     rows = []
     cam, model, layout = trial.setup.camera, trial.setup.model, trial.setup.layouts[0]
@@ -94,6 +96,6 @@ def test_the_log_marks_the_predicted_dots(predictive):
 def test_without_a_finger_the_predictive_switch_is_the_vision_one():
     config = TrialConfig("one-handed", "predictive", "A5")
     plain = Trial(TrialConfig("one-handed", "vision", "A5")).run()
-    guessed = Trial(config).run()
+    guessed = make_trial(config).run()
     assert guessed.success == plain.success
     assert guessed.triggers["t"]["time_s"] == pytest.approx(plain.triggers["t"]["time_s"], abs=0.0021)

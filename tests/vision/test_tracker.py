@@ -7,13 +7,11 @@ import numpy as np
 import pytest
 
 from paperviz.errors import FrameError, InvalidParameter
-from paperviz.vision.tracker import (
-    ConnectedComponentsTracker,
-    SelfWindowTracker,
-    TrackerSettings,
-    acquire,
-    check_frame,
-)
+from paperviz.vision.tracking.acquire import acquire, acquire_edges
+from paperviz.vision.tracking.baseline import ConnectedComponentsTracker
+from paperviz.vision.tracking.order import order_along_line
+from paperviz.vision.tracking.self_window import SelfWindowTracker
+from paperviz.vision.tracking.settings import TrackerSettings, check_frame
 
 PAPER, BACKGROUND, DOT = 200, 40, 25
 PAPER_BOX = (100, 100, 700, 500)  # u0, v0, u1, v1: the bright sheet
@@ -325,6 +323,22 @@ def test_acquire_reports_nan_when_fewer_dots_are_visible():
     assert not np.isnan(acquire(render(BASE, hidden=(1,)), 3)).any()
     with pytest.raises(InvalidParameter):
         acquire(render(BASE), 0)
+
+
+def test_acquire_edges_gives_each_edge_its_dots_the_way_its_known_dots_run():
+    # Two edges of two dots each in one frame; the second edge's known dots run right to left.
+    first, second = BASE[:2], BASE[2:]
+    known = [first + 3.0, second[::-1] - 3.0]  # near where they are, a few px off
+    starts = acquire_edges(render(BASE), [2, 2], known)
+    assert np.abs(starts[0] - first).max() < 0.3
+    assert np.abs(starts[1] - second[::-1]).max() < 0.3
+    assert acquire_edges(render(BASE, hidden=(1,)), [2, 2], known) is None
+
+
+def test_order_along_line_follows_a_given_direction():
+    uv = BASE[[2, 0, 3, 1]]
+    assert np.array_equal(uv[order_along_line(uv)], BASE)  # toward +u by default
+    assert np.array_equal(uv[order_along_line(uv, np.array([-1.0, 0.0]))], BASE[::-1])
 
 
 def test_acquire_then_track_from_a_noisy_frame():

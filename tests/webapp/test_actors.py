@@ -6,7 +6,6 @@ through the server. One local Ray instance (its own processes, 2 CPUs) for the m
 from __future__ import annotations
 
 import queue
-import socket
 import threading
 
 import pytest
@@ -14,6 +13,7 @@ from fastapi.testclient import TestClient
 from typer.testing import CliRunner
 
 from paperviz.cli import app as cli
+from tests.net import refused_port
 from tests.waiting import wait_until
 # The contract of a worker process; collected here, they run on this module's `worker`: an actor.
 from tests.webapp.test_worker import (  # noqa: F401
@@ -32,18 +32,16 @@ def test_serve_says_a_bad_or_unreachable_cluster_before_it_starts(monkeypatch):
     pytest.importorskip("ray")
     out = CliRunner().invoke(cli, ["serve", "--cluster", "head:10001"])
     assert out.exit_code == 2 and "--cluster" in out.output and "ray://HOST:PORT" in out.output
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]  # closed again: nothing listens there
-    monkeypatch.setenv("PAPERVIZ_CLUSTER", f"ray://127.0.0.1:{port}")
-    out = CliRunner().invoke(cli, ["serve", "--port", "1"])
+    with refused_port() as port:  # held, never listening: nothing answers there
+        monkeypatch.setenv("PAPERVIZ_CLUSTER", f"ray://127.0.0.1:{port}")
+        out = CliRunner().invoke(cli, ["serve", "--port", "1"])
     assert out.exit_code == 1 and "Traceback" not in out.output, out.output
     assert out.output.startswith(f"error: cannot reach the Ray cluster 'ray://127.0.0.1:{port}'")
 
 
 @pytest.fixture(scope="module")
 def worker(local_ray):
-    from webapp.live.actor import RayWorker
+    from webapp.workers.actor import RayWorker
 
     w = RayWorker(local_ray, lambda *a: None)
     assert w.ready.wait(300)
@@ -75,7 +73,7 @@ def test_a_burst_of_commands_reaches_the_loop_in_order_and_frames_own_their_arra
 
 
 def test_a_killed_actor_says_it_exited_like_a_dead_process(local_ray):
-    from webapp.live.actor import DIED_EXIT_CODE, RayWorker
+    from webapp.workers.actor import DIED_EXIT_CODE, RayWorker
 
     w = RayWorker(local_ray, lambda *a: None)
     box = collect(w)
@@ -96,7 +94,7 @@ def client(local_ray, worker, tmp_path_factory):
 
 
 def test_with_a_cluster_the_cap_is_its_cpus_and_the_workers_are_actors(client):
-    from webapp.live.actor import RayWorker
+    from webapp.workers.actor import RayWorker
 
     assert client.get("/api/live").json()["cap"] == 2  # ray.cluster_resources()["CPU"], not the server's cores
     assert all(isinstance(w, RayWorker) for w in client.app.state.simulations._idle)

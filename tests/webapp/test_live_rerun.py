@@ -25,7 +25,7 @@ def press_run_when_the_result_arrives(tab, before_it_is_handled: bool) -> list:
     it, or from inside drawing it (when the page shows Success). The runs that were going
     when Run was pressed."""
     pressed = []
-    on_worker, draw_result = tab._on_worker, tab._draw_result
+    on_worker, draw_result = tab.channel.on_message, tab.view.draw_result
 
     def on_worker_then(worker, kind, payload):
         if kind == "result" and before_it_is_handled and not pressed:
@@ -39,7 +39,7 @@ def press_run_when_the_result_arrives(tab, before_it_is_handled: bool) -> list:
             pressed.append(run)
             tab.start()
 
-    tab._on_worker, tab._draw_result = on_worker_then, draw_result_then
+    tab.view.draw_result = draw_result_then  # the tab's own view shows the result (Success)
     tab.worker.on_message = on_worker_then  # the worker's reader thread calls what it was given
     return pressed
 

@@ -5,14 +5,12 @@ turned off by settings, by environment and by `paperviz serve` flags."""
 
 from __future__ import annotations
 
-import os
+import contextlib
 import shutil
 import socket
-import subprocess
-import sys
-import time
 import urllib.error
 import urllib.request
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -20,6 +18,7 @@ import viser
 from fastapi.testclient import TestClient
 from starlette.testclient import WebSocketDenialResponse
 
+from tests.net import Server
 from tests.waiting import wait_until
 from webapp.config import Settings
 from webapp.main import create_app
@@ -129,9 +128,9 @@ def test_a_foreign_origin_is_refused_at_the_scene_websockets_handshake(client):
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    """A real `paperviz serve` (uvicorn, its websocket limits and all) on a free loopback port."""
+    """A real `paperviz serve` (uvicorn, its websocket limits and all) on a loopback port."""
     folder = tmp_path_factory.mktemp("served")
-    with _Serve(folder) as url:
+    with _serve(folder) as url:
         yield url
 
 
@@ -241,12 +240,6 @@ def test_the_environment_turns_uploads_and_deletes_off(data_dir, monkeypatch):
         assert c.delete(f"/api/sessions/{sid}").status_code == 403 and sid in listed(c)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _http(url: str, method: str = "GET", headers: dict | None = None, body: bytes | None = None) -> int:
     request = urllib.request.Request(url, data=body, method=method, headers=headers or {})
     try:
@@ -266,7 +259,7 @@ def test_paperviz_serve_flags_reach_a_real_server(tmp_path):
     (tmp_path / "uploads").mkdir()
     shutil.copy(SAMPLES / "one-handed-A4-open-loop.mcap", tmp_path / "uploads" / f"{kept}.mcap")
     flags = ("--allowed-origins", "https://paper.example.org", "--no-uploads", "--no-delete")
-    with _Serve(tmp_path, flags) as url:
+    with _serve(tmp_path, flags) as url:
         assert _http(url + "/api/sessions", "POST", {"content-type": "multipart/form-data; boundary=b"}, b"--b--") == 403
         assert _http(url + f"/api/sessions/{kept}", "DELETE", {"origin": "https://paper.example.org"}) == 403
         assert _http(url + f"/api/sessions/{kept}") == 200
@@ -282,38 +275,8 @@ def test_paperviz_serve_flags_reach_a_real_server(tmp_path):
             ws.close()
 
 
-class _Serve:
-    """`paperviz serve` in a process of its own on a free port; its URL once /api/health answers."""
-
-    def __init__(self, data_dir: Path, flags: tuple[str, ...] = ()) -> None:
-        self.data_dir = data_dir
-        self.flags = flags
-
-    def __enter__(self) -> str:
-        port = _free_port()
-        env = {**os.environ, "PAPERVIZ_MAX_SIMULATIONS": "1"}
-        self.log_path = self.data_dir / "server.log"
-        with open(self.log_path, "w") as log:
-            self.proc = subprocess.Popen([sys.executable, "-m", "paperviz.cli", "serve", "--port", str(port),
-                                          "--data-dir", str(self.data_dir), *self.flags],
-                                         stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, env=env)
-        url = f"http://127.0.0.1:{port}"
-        end = time.monotonic() + 120
-        while True:
-            try:
-                if _http(url + "/api/health") == 200:
-                    return url
-            except OSError:
-                pass
-            if self.proc.poll() is not None or time.monotonic() > end:
-                self.__exit__()
-                raise AssertionError("the server did not start: " + self.log_path.read_text())
-            time.sleep(0.3)
-
-    def __exit__(self, *exc) -> None:
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
+@contextlib.contextmanager
+def _serve(data_dir: Path, flags: tuple[str, ...] = ()) -> Iterator[str]:
+    """`paperviz serve` in a process of its own (tests/net.py), one simulation slot; its URL once ready."""
+    with Server(data_dir, max_simulations=None, extra=flags, env={"PAPERVIZ_MAX_SIMULATIONS": "1"}) as server:
+        yield server.url

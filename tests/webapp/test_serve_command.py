@@ -1,4 +1,5 @@
-"""`paperviz serve` as a user types it: a taken port is one clear error naming it."""
+"""`paperviz serve` as a user types it: a taken port is one clear error naming it; `--port 0` is a
+free one, named on its first line and in `--port-file`."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import socket
 from typer.testing import CliRunner
 
 from paperviz.cli import app
+from tests.net import Server, get_json
 
 
 def test_serve_is_a_paperviz_command_with_host_and_port():
@@ -33,3 +35,11 @@ def test_bad_settings_are_usage_errors():
     assert out.exit_code == 2 and "--port" in out.output and "Traceback" not in out.output
     out = CliRunner().invoke(app, ["serve", "--max-simulations", "0"])
     assert out.exit_code == 2 and "--max-simulations" in out.output
+
+
+def test_port_0_is_a_free_port_named_on_the_first_line_and_in_the_port_file(tmp_path):
+    with Server(tmp_path, max_simulations=1) as server:  # --port 0 --port-file tmp_path/server.port
+        assert 0 < server.port < 65536 and (tmp_path / "server.port").read_text() == f"{server.port}\n"
+        assert get_json(server.url + "/api/health")["status"] == "ok"
+        lines = server.log_path.read_text().splitlines()
+        assert any(line.startswith(f"paperviz http://127.0.0.1:{server.port}/ ") for line in lines)

@@ -11,7 +11,7 @@ import pytest
 
 from paperviz.view.display import DisplayFrame, SceneSetup
 from tests.waiting import wait_until
-from webapp.live.worker import SimWorker
+from webapp.workers.worker import SimWorker
 from webapp.simulations import AtCapacity, Simulations
 
 CONFIG = {"scenario": "one-handed", "trigger": "vision", "paper": "paper-sim"}
@@ -129,7 +129,7 @@ def test_the_pool_hands_out_at_most_cap_and_reuses_clean_workers():
 def test_numba_cache_dir_is_honoured(tmp_path):
     """A read-only install still caches the kernels: they go where NUMBA_CACHE_DIR says."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    code = "from webapp.live.worker import _warm_up; _warm_up()"
+    code = "from webapp.workers.worker import _warm_up; _warm_up()"
     subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=600)
     cached = {p.suffix for p in tmp_path.rglob("*")}
     assert ".nbi" in cached and ".nbc" in cached

@@ -1,1 +1,2 @@
-"""One router per resource: health, pages, runs, live."""
+"""One APIRouter per resource: health, pages (/ and /live), replay (/replay), runs, sessions,
+fits, and the live scene's websocket (carried to its viser server on loopback)."""

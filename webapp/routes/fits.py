@@ -1,5 +1,5 @@
 """Fitting the simulator to a session: POST starts a fit (a job), GET says how far it got and
-its result (paperviz.fit; docs/fit.md)."""
+its result (paperviz.studies.fit; docs/fit.md)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from fastapi import APIRouter, Depends, HTTPException, Request
 from pydantic import BaseModel, ConfigDict, Field
 
 from paperviz.errors import InvalidParameter
-from paperviz.fit import DEFAULT_PARAMS, MAX_ITERATIONS, PARAMETERS
-from paperviz.run_options import JsonInt
+from paperviz.studies.fit.parameters import DEFAULT_PARAMS, PARAMETERS
+from paperviz.studies.fit.solve import MAX_ITERATIONS
+from paperviz.sim.options import JsonInt
 from webapp.fits import FitJob, FitJobs, FitsBusy
 from webapp.routes.sessions import StoreDep, _found
 

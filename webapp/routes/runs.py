@@ -11,7 +11,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
-from paperviz.run_options import RunOptions, field_errors
+from paperviz.sim.options import RunOptions, field_errors
 from webapp.runs import RunFailed, RunStore, execute
 from webapp.simulations import AtCapacity, Simulations
 

@@ -12,8 +12,9 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
-from paperviz.log.decode import DECODERS, series
+from paperviz.log.decode import DECODERS
 from paperviz.log.errors import LogError
+from paperviz.log.series import series
 from webapp.sessions import Session, SessionStore, UploadRefused
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])

@@ -1,0 +1,122 @@
+"""The replay page's recordings: the list of stored sessions with its filters, the choice of A
+and of what B is, an upload, and a session opened as one side (its recording and, simulated,
+its 3D scene)."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import logging
+from typing import TYPE_CHECKING
+
+import viser
+
+from paperviz.errors import PaperVizError
+from paperviz.replay.display import RecordingScene
+from paperviz.replay.recording import Recording
+
+if TYPE_CHECKING:
+    from webapp.sessions import Session, SessionStore
+
+log = logging.getLogger("paperviz.replay")
+
+NOTHING, SIMULATION = "(nothing)", "a simulation with A's parameters"
+FITTED = "a simulation with fitted parameters"
+ANY = "any"
+SHOWN = 40  # rows of the list; the filters narrow the rest
+
+
+@dataclasses.dataclass
+class Side:
+    """A recording shown on one side: its view in 3D (simulated ones) and its session."""
+
+    recording: Recording
+    session_id: str
+    scene: RecordingScene | None
+
+
+def open_side(store: "SessionStore", session: "Session") -> Side:
+    """A session opened for replay (a robot's raw bag: the log converted from it)."""
+    reader = store.reader(session)
+    recording = Recording(reader.path, reader)
+    scene = None
+    if recording.simulated and recording.summary.has("/sheet/state"):
+        try:
+            scene = RecordingScene(recording)
+        except (PaperVizError, ValueError, TypeError) as err:
+            log.warning("replay: no 3D view of %s: %s", session.id, err)
+    return Side(recording, session.id, scene)
+
+
+def label(s: "Session") -> str:
+    """A session's name in the dropdowns."""
+    return f"{s.summary.label or s.id} [{s.id[:8]}]"
+
+
+class RecordingsPanel:
+    """The "Recordings" folder: filters (operation, outcome, source), A, "Compare with", Open,
+    an upload and the list; the page wires Open and the upload."""
+
+    def __init__(self, gui: viser.GuiApi, store: "SessionStore") -> None:
+        self.store = store
+        self._by_label: dict[str, "Session"] = {}
+        with gui.add_folder("Recordings"):
+            self.f_operation = gui.add_dropdown("Operation", (ANY, "two-handed", "one-handed"), initial_value=ANY)
+            self.f_outcome = gui.add_dropdown("Outcome", (ANY, "success", "failure"), initial_value=ANY)
+            self.f_source = gui.add_dropdown("Source", (ANY, "simulator", "hardware"), initial_value=ANY)
+            self.pick_a = gui.add_dropdown("A", ("(none)",), initial_value="(none)")
+            self.pick_b = gui.add_dropdown("Compare with", (NOTHING, SIMULATION, FITTED), initial_value=NOTHING)
+            self.open_button = gui.add_button("Open", icon=viser.Icon.PLAYER_PLAY)
+            self.upload = gui.add_upload_button("Upload .mcap", icon=viser.Icon.UPLOAD, mime_type=".mcap")
+            self.listing = gui.add_markdown("")
+
+    @property
+    def filters(self) -> tuple:
+        return (self.f_operation, self.f_outcome, self.f_source)
+
+    def _sessions(self) -> list["Session"]:
+        op, oc, src = self.f_operation.value, self.f_outcome.value, self.f_source.value
+
+        def keep(s) -> bool:
+            d = s.summary
+            won = "success" if d.success else "failure" if d.success is False else "unknown"
+            return ((op == ANY or d.operation == op) and (src == ANY or d.source == src)
+                    and (oc == ANY or won == oc))
+        return self.store.list(keep)
+
+    def refresh(self) -> None:
+        """List the sessions the filters keep, in the list and both dropdowns."""
+        sessions = self._sessions()
+        self._by_label = {label(s): s for s in sessions}
+        labels = tuple(self._by_label) or ("(none)",)
+        if self.pick_a.value not in labels:
+            self.pick_a.value = labels[0]
+        self.pick_a.options = labels
+        self.pick_b.options = (NOTHING, SIMULATION, FITTED, *self._by_label)
+        rows = ["| recording | kind | source |", "|---|---|---|"]
+        for s in sessions[:SHOWN]:
+            source = (s.summary.source or "?") + (", synthetic" if s.summary.synthetic else "")
+            rows.append(f"| {s.summary.label or s.id} | {s.kind} | {source} |")
+        more = f"\n\n… and {len(sessions) - SHOWN} more (filter above)" if len(sessions) > SHOWN else ""
+        self.listing.content = ("\n".join(rows) + more) if sessions else "No recording matches the filters."
+
+    def store_upload(self, file) -> "Session":
+        """Store an uploaded file and pick it as A."""
+        session = self.store.add_upload(io.BytesIO(file.content), file.name)
+        self.refresh()
+        self.pick_a.value = label(session)
+        return session
+
+    def chosen(self) -> tuple["Session | None", "Session | None", str]:
+        """(A's session, B's when B is a recording, what "Compare with" says)."""
+        choice = self.pick_b.value
+        sb = None if choice in (NOTHING, SIMULATION, FITTED) else self._by_label.get(choice)
+        return self._by_label.get(self.pick_a.value), sb, choice
+
+    def show_a(self, session: "Session") -> None:
+        if label(session) in self.pick_a.options:
+            self.pick_a.value = label(session)
+
+    def show_b(self, session: "Session | None") -> None:
+        if session is not None and label(session) in self.pick_b.options:
+            self.pick_b.value = label(session)
