@@ -35,7 +35,6 @@ EDGES = decode.EDGES
 # "phase swing-down ended at 1.356 s (trigger t)": the switch's name (t, t1, t2) since issue 11
 SWITCH = re.compile(r"^phase (?P<phase>\S+) ended at [-\d.]+ s \((?P<reason>[\w-]+)(?: (?P<name>\w+))?\)$")
 SHAPE = re.compile(r"^shape (?P<shape>[A-E])$")
-SLIP = re.compile(r"^the (?P<pad>\S+) pad slipped")
 GREEN, RED, BLUE = (40, 200, 60), (230, 40, 30), (40, 110, 255)
 
 

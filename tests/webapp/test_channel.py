@@ -5,6 +5,7 @@ process): every edge of webapp/live/channel.py's drawing, and the races the live
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
@@ -135,14 +136,21 @@ def test_run_pressed_on_seeing_the_result_gets_a_worker(channel):
     assert len(pool.busy) == 1
 
 
-def test_run_pressed_twice_at_once_takes_one_slot_and_the_last_press_wins():
+def start_held(**pool_args):
+    """A channel whose start is held inside the pool's take (until gate is set): (ch, pool, tab, gate, thread)."""
     gate = threading.Event()
-    pool, tab = Pool(cap=1, gate=gate), Tab()
+    pool, tab = Pool(gate=gate, **pool_args), Tab()
     ch = WorkerChannel(pool, "tab 1", tab)
-    first = threading.Thread(target=ch.start, args=(request("one"),))
-    first.start()
+    t = threading.Thread(target=ch.start, args=(request("one"),))
+    t.start()
+    end = time.monotonic() + 5
     while not pool.busy:
-        pass
+        assert time.monotonic() < end, "the start never reached the pool"
+    return ch, pool, tab, gate, t
+
+
+def test_run_pressed_twice_at_once_takes_one_slot_and_the_last_press_wins():
+    ch, pool, tab, gate, first = start_held(cap=1)
     ch.start(request("two"))  # while the first is still taking a worker
     gate.set()
     first.join(5)
@@ -218,13 +226,7 @@ def test_over_the_cap_the_tab_stays_idle(channel):
 
 
 def test_a_tab_closed_while_taking_a_worker_gives_it_back():
-    gate = threading.Event()
-    pool, tab = Pool(gate=gate), Tab()
-    ch = WorkerChannel(pool, "tab 1", tab)
-    t = threading.Thread(target=ch.start, args=(request("one"),))
-    t.start()
-    while not pool.busy:
-        pass
+    ch, pool, tab, gate, t = start_held()
     ch.close()
     gate.set()
     t.join(5)
@@ -243,13 +245,7 @@ def test_a_worker_that_dies_while_stopping_is_discarded_without_a_word(channel):
 
 
 def test_a_speed_set_while_a_worker_is_taken_goes_with_the_start():
-    gate = threading.Event()
-    pool, tab = Pool(gate=gate), Tab()
-    ch = WorkerChannel(pool, "tab 1", tab)
-    t = threading.Thread(target=ch.start, args=(request("one"),))
-    t.start()
-    while not pool.busy:
-        pass
+    ch, pool, tab, gate, t = start_held()
     assert ch.send("speed", 0.05) is False  # no worker yet
     gate.set()
     t.join(5)

@@ -46,7 +46,7 @@ def test_a_b_set_while_a_paused_page_is_redrawing_is_drawn(client):
             draw_side(key, *args)
             if key == "a" and not set_during:  # B arrives mid-redraw, as a fit's thread may set it
                 set_during.append(True)
-                page._set_b(page._side(b))
+                page.set_b(page._side(b))
 
         page._draw_side = draw_then_set_b
         page.player.seek(1.2)  # a redraw (the old state: no B yet), and then no other change

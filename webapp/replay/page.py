@@ -207,7 +207,6 @@ class ReplayPage:
         self.alignment_panel.set_offset(offset)
         self._realign()
 
-    _set_b = set_b  # what tests/webapp/test_replay_redraw.py calls from its own thread
 
     def _realign(self) -> None:
         if self.a is None or self.b is None:
