@@ -89,6 +89,10 @@ def test_a_tab_over_the_cap_is_told_why_and_can_watch(server, pages):
         set_number(page, "Speed ×", 0.05)
         run(page)
     wait_for(lambda: server.live()["simulations"] == 2, timeout_s=60)
+    for page in busy:  # paused, each keeps its slot however long a busy machine takes below
+        wait_for(lambda: samples(page) > 0, timeout_s=60)
+        page.get_by_role("button", name="Pause").click()
+        wait_for(lambda: page.get_by_role("button", name="Resume").count() == 1, timeout_s=10)
     late = pages(server.url + "/live")
     connected(late)
     run(late)

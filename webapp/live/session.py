@@ -146,15 +146,16 @@ class LiveSession:
 
     def watch(self) -> None:
         target = self._find(self.page.watch_choice.value)
-        if target is None or target is self.broadcast or target.run is None:
+        shown = target.run if target is not None else None
+        if target is None or target is self.broadcast or shown is None:
             self.status.say("That simulation has ended; pick another or start one.")
             return
         self.channel.stop()
         self.stop_watching()
         self._watched = target
         self.view.watching_id = target.id
-        run = target.watch(self.view)
-        self.status.say(f"Watching **tab {target.id}** ({run.label if run else target.run.label}).")
+        self.status.say(f"Watching **tab {target.id}** ({shown.label}).")
+        target.watch(self.view)  # a run with frames redraws the status: whose, the time, the samples
         self._changed()
 
     def stop_watching(self) -> None:
