@@ -6,8 +6,8 @@
 
 It starts `paperviz serve` on a loopback port (a fresh data folder, one simulation slot),
 then runs schemathesis's examples, coverage, fuzzing and stateful phases on every operation
-but the replay page (each GET /replay opens a scene view of its own; its 503 past the cap is
-documented and tested in tests/webapp/test_replay_route.py). The checks: no 5xx
+but the replay page (each GET /replay holds a page's place for 5 s; its 429 past an address's
+cap is documented and tested in tests/webapp/test_replay_route.py). The checks: no 5xx
 (not_a_server_error), every response conforming to its documented schema, status code and
 content type, and every invalid body or parameter refused (negative_data_rejection). Here
 every operation gets valid and invalid data, so POST /api/runs runs whole trials (seconds

@@ -23,9 +23,11 @@ from dataclasses import dataclass, field
 from typing import Iterator
 
 from paperviz.errors import PaperVizError
+from paperviz.log.errors import LogError
 from paperviz.replay.fit_target import target_of
 from paperviz.studies.fit.parameters import parse_params
 from paperviz.studies.fit.solve import MAX_ITERATIONS, FitResult, fit
+from paperviz.studies.fit.target import FitError
 from webapp.sessions import Session, SessionStore
 
 log = logging.getLogger("paperviz.fits")
@@ -131,8 +133,9 @@ class FitJobs:
             job.status = "done"
             log.info("fit of %s (%s): %s in %d trials, %.1f s", session.id, ",".join(job.params),
                      job.result.values, job.result.evaluations, job.result.wall_s)
-        except PaperVizError as err:
-            job.error, job.status = " ".join(str(err).split()), "failed"
+        except PaperVizError as err:  # said without the session's path on the server
+            why = err.why if isinstance(err, FitError) else err.reason if isinstance(err, LogError) else str(err)
+            job.error, job.status = " ".join(why.split()), "failed"
         except Exception as err:  # noqa: BLE001 - shown to the user, and logged for us
             log.exception("fit of %s failed", session.id)
             job.error, job.status = f"{type(err).__name__}: {err}", "failed"

@@ -16,18 +16,20 @@ import logging
 
 import viser
 from fastapi import FastAPI, Request
-from fastapi.exception_handlers import request_validation_exception_handler
+from fastapi.exception_handlers import http_exception_handler, request_validation_exception_handler
 from fastapi.exceptions import RequestValidationError
+from starlette.exceptions import HTTPException
 
 from paperviz import __version__
 from webapp.config import Settings
+from webapp.errors import not_json, not_text
 from webapp.live.hub import LiveHub
 from webapp.openapi import document_errors
 from webapp.origin import OriginGuard
 from webapp.replay.page import ReplayPage
 from webapp.replay.views import ReplayViews
 from webapp.fits import FitJobs
-from webapp.routes import fits, health, live, pages, replay, runs, sessions
+from webapp.routes import api_docs, fits, health, live, pages, replay, runs, sessions
 from webapp.runs import RunStore
 from webapp.sessions import SessionStore
 from webapp.simulations import open_simulations
@@ -65,7 +67,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             scene.stop()
             stack.close()
 
-    app = FastAPI(title="paperviz", version=__version__, description=DESCRIPTION, lifespan=lifespan)
+    # /docs and /redoc are api_docs': their scripts from this server, not a CDN.
+    app = FastAPI(title="paperviz", version=__version__, description=DESCRIPTION, lifespan=lifespan,
+                  docs_url=None, redoc_url=None)
     app.state.settings = settings
     app.state.runs = RunStore(settings.runs_dir)
     app.state.sessions = SessionStore(settings.data_dir, max_upload_bytes=settings.max_upload_bytes)
@@ -77,11 +81,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):
+        if (answer := not_json(exc)) is not None:
+            return answer
         if request.url.path == "/api/runs" and request.method == "POST":
             return runs.invalid_run(request, exc)
         return await request_validation_exception_handler(request, exc)
 
+    @app.exception_handler(HTTPException)
+    async def _refused(request: Request, exc: HTTPException):
+        return not_text(request, exc) or await http_exception_handler(request, exc)
+
     for module in (pages, health, runs, sessions, fits, live, replay):
         app.include_router(module.router)
+    api_docs.mount(app)
     document_errors(app)
     return app

@@ -1,9 +1,10 @@
 """The OpenAPI document with the error answers in it: every refusal the routes send is an
 HTTPException, `{"detail": "<a sentence>"}`, so each documented error status that has no
 schema of its own gets that one (a client, or schemathesis, can check the body it gets), and
-every operation that takes a body documents the 400 of a body that cannot be parsed. A 422
-is either FastAPI's list of field errors (a parameter of the wrong type) or a route's own
-sentence (a value the route itself refused): both are documented."""
+every operation that takes a body documents the 400 of a body that cannot be read. A 422
+is either FastAPI's list of field errors (a parameter of the wrong type or out of its range,
+or "the body is not valid JSON") or a route's own sentence (a value the route itself
+refused): both are documented."""
 
 from __future__ import annotations
 
@@ -41,8 +42,8 @@ def with_errors(doc: dict[str, Any]) -> dict[str, Any]:
         for operation in operations.values():
             responses = operation.get("responses", {})
             if "requestBody" in operation:
-                responses.setdefault("400", {"description": "the body cannot be parsed (not JSON, or not the "
-                                                            "form it must be)"})
+                responses.setdefault("400", {"description": "the body cannot be read: not text (so not JSON), "
+                                                            "or not the form it must be"})
             for status, response in responses.items():
                 if status[:1] in "45" and "content" not in response:
                     response["content"] = {"application/json": {"schema": _error_schema(status, schemas)}}

@@ -5,9 +5,10 @@ headless runs as `<data>/runs/<id>.mcap`, uploads as `<data>/uploads/<id>.mcap` 
 hex digits). An id is only ever looked up in the listing, never joined into a path, so
 `../`, encoded traversal, absolute paths and unknown ids simply are not found.
 
-Uploads are written to a temporary file in the uploads folder, validated (an MCAP file that
-reads whole: not truncated, not corrupt), converted when they are a robot's raw rosbag2
-(see paperviz.log.ros2), and only then renamed into place under a random id
+Uploads are written to a temporary folder in the uploads folder (under the name their owner
+gave them), validated (an MCAP file that reads whole: not truncated, not corrupt), converted
+when they are a robot's raw rosbag2 (see paperviz.log.ros2), and only then renamed into place
+under a random id
 (`secrets.token_hex(16)`): nothing half-written is ever listed, and an id says nothing of
 the file, so knowing a file does not give the id of someone's upload of it (the same file
 uploaded twice is two sessions, each deletable on its own). Summaries are cached by file
@@ -21,6 +22,7 @@ import logging
 import os
 import re
 import secrets
+import shutil
 import tempfile
 import threading
 from collections import OrderedDict
@@ -43,6 +45,8 @@ SAMPLE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
 KINDS = ("sample", "run", "upload")
 COPY_BLOCK = 1 << 20
 READERS_KEPT = 8  # open readers (each with its chunk cache) kept for the sessions last asked for
+NAME_MAX = 200  # bytes of an upload's own file name kept to name it (a disk takes 255)
+UNNAMED = "upload.mcap"  # an upload sent without a file name
 
 
 class UploadRefused(PaperVizError):
@@ -200,14 +204,19 @@ class SessionStore:
     def add_upload(self, source: BinaryIO, filename: str = "") -> Session:
         """Store an uploaded file (read from source) as a session: validated, converted if it is
         a raw rosbag2, renamed into place. UploadRefused says why a file is not taken (nothing
-        of it is kept)."""
+        of it is kept), naming the file as its owner named it and no folder of the server's.
+
+        The file waits in a temporary folder of its own under its owner's name (its last part),
+        so whatever the reader or the converter says of it (a `paperviz convert my_bag.mcap …`
+        to run by hand, the bag's name in the converted log) names the user's file, not a
+        temporary one."""
         self.uploads_dir.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(dir=self.uploads_dir, prefix=".upload-", suffix=".mcap")
-        tmp = Path(tmp_name)
-        converted: Path | None = None
+        folder = Path(tempfile.mkdtemp(dir=self.uploads_dir, prefix=".upload-"))
+        shown = shown_name(filename)
+        tmp = folder / (shown or UNNAMED)
         try:
             size = 0
-            with os.fdopen(fd, "wb") as out:
+            with open(tmp, "xb") as out:
                 while block := source.read(COPY_BLOCK):
                     size += len(block)
                     if size > self.max_upload_bytes:
@@ -215,10 +224,10 @@ class SessionStore:
                     out.write(block)
             session_id = secrets.token_hex(16)  # random, not the content's hash: see the module docstring
             final = self.uploads_dir / f"{session_id}.mcap"
-            ready = self._validated(tmp, filename)
-            if ready is not tmp:
-                converted = ready
-            os.replace(ready, final)
+            try:
+                os.replace(self._validated(tmp, shown), final)
+            except UploadRefused as err:
+                raise UploadRefused(_without(str(err), folder)) from None
             with self._lock:
                 self._cache.pop(final, None)
             session = self.get(session_id)
@@ -226,13 +235,11 @@ class SessionStore:
                 raise UploadRefused("the stored file could not be read back")
             return session
         finally:
-            tmp.unlink(missing_ok=True)
-            if converted is not None:
-                converted.unlink(missing_ok=True)
+            shutil.rmtree(folder, ignore_errors=True)
 
     def _validated(self, path: Path, filename: str) -> Path:
         """The file ready to list: path itself, or a converted copy of a raw rosbag2."""
-        name = f"{filename!r} " if filename else ""
+        name = f"{filename!r} " if filename else "the file "
         try:
             reader = LogReader(path, cache_bytes=0)
             summary = reader.summary()
@@ -268,5 +275,24 @@ class SessionStore:
         return out
 
 
+def shown_name(filename: str) -> str:
+    """An upload's file name as its owner knows it: its last part (a browser sends only that;
+    a hand-made request may send a path), printable, at most NAME_MAX bytes of UTF-8 (a file
+    name the disk takes); "" for none."""
+    last = filename.replace("\\", "/").rsplit("/", 1)[-1].encode("utf-8", "replace").decode()
+    last = "".join(c if c.isprintable() else "_" for c in last)
+    while len(last.encode()) > NAME_MAX:
+        last = last[:-1]
+    last = last.strip()
+    return "" if last in ("", ".", "..") else last
+
+
+def _without(text: str, folder: Path) -> str:
+    """text with the server's temporary folder taken out of any path in it (a message that
+    quotes a path, such as an OS error's, names the user's file alone)."""
+    return text.replace(f"{folder}{os.sep}", "").replace(str(folder), "the upload")
+
+
 def _reason(err: Exception) -> str:
-    return " ".join(str(err).split())
+    """The error in one line; a LogError without its path (a temporary or a server's file)."""
+    return " ".join((err.reason if isinstance(err, LogError) else str(err)).split())

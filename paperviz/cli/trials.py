@@ -10,9 +10,11 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from paperviz.cli.common import (JSON_OPTION, USAGE_EXIT, checked, fail_with, library_error, run_option, run_options, stdout_console,
-                                 typed)
+from paperviz.cli.common import (FAILED_EXIT, JSON_OPTION, USAGE_EXIT, checked, fail_with, library_error, run_option,
+                                 run_options, stdout_console, typed)
 from paperviz.sim.options import RunOptions, allowed
+
+OUTCOMES = ("success", "failure")  # what `run --expect` takes
 
 
 def validate(as_json: bool = JSON_OPTION) -> None:
@@ -96,6 +98,9 @@ def run(
                                  "log's absolute path, when recorded)."),
     record: Optional[str] = typer.Option(None, "--record", metavar="PATH", help="Write the trial's log (MCAP) "
                                          "to this path (a .mcap file in a folder that exists)."),
+    expect: Optional[str] = typer.Option(None, "--expect", metavar="<success|failure>", help="The outcome the "
+                                         "trial must have: another exits 1 (after the result is printed), so a CI "
+                                         "pipeline can gate on it. Without it a failed trial is a result, exit 0."),
 ) -> None:
     """Run one trial: the sheet, the hand, the camera and the controller, closed loop.
 
@@ -108,6 +113,8 @@ def run(
     from paperviz.sim.run import make_trial
 
     options = run_options({name: as_typed[name] for name in RunOptions.model_fields})
+    if expect is not None and expect not in OUTCOMES:
+        fail_with(USAGE_EXIT, f"--expect {typed(expect)}: must be one of " + ", ".join(f"'{o}'" for o in OUTCOMES))
     log = checked("--record", record, check_path).absolute() if record is not None else None
     console = stdout_console()
     config = options.to_config()
@@ -119,7 +126,16 @@ def run(
         library_error(err)
     if as_json:
         typer.echo(json.dumps({**result.to_dict(), **({"log": str(log)} if log else {})}))
-        return
+    else:
+        _print_result(console, config, result, log)
+    outcome = "success" if result.success else "failure"
+    if expect is not None and outcome != expect:
+        got = "success" if result.success else f"failure ({result.failure})"
+        fail_with(FAILED_EXIT, f"--expect {expect}: the trial ended in {got}")
+
+
+def _print_result(console, config, result, log) -> None:
+    """A trial's result for people: the verdict, the shapes, each switch, the figures."""
     verdict = "[green]success[/green]" if result.success else f"[red]failure: {result.failure}[/red]"
     console.print(f"[bold]{config.scenario}[/bold] on {config.paper}, trigger {config.trigger}, "
                   f"seed {config.seed}: {verdict}")

@@ -35,7 +35,7 @@ def two_handed(spec: PaperSpec) -> Program:
     return Program(
         "two-handed",
         (
-            Phase("grasp", {}, Exit.after(0.5)),
+            Phase("grasp", {}, Exit.after(0.5), setup=True),
             # The wrists tilt the pads up and press in: α takes a curvature, so the sagging β
             # straightens (a developable sheet cannot curve both ways): t1.
             Phase("press-up", {"tilt_rad": 0.4, "inward_m": 0.01 * k},
@@ -62,7 +62,7 @@ def one_handed(spec: PaperSpec) -> Program:
     return Program(
         "one-handed",
         (
-            Phase("grasp", {}, Exit.after(0.5)),
+            Phase("grasp", {}, Exit.after(0.5), setup=True),
             Phase("swing-up", {"pitch_rad": SWING_TOP_RAD}, Exit.after(0.4), ramp_s=0.4),
             Phase("stop", {}, Exit.after(0.3)),
             # At a constant speed toward SWING_END_RAD; the trigger stops the arm on the way.

@@ -56,12 +56,14 @@ class Exit:
 @dataclass(frozen=True)
 class Phase:
     """name; targets: actuator name → set-point (SI); ramp_s: time to move to the targets
-    (linear); exit: how the phase ends."""
+    (linear); exit: how the phase ends; setup: the phase sets the trial up (the hand takes
+    the flat sheet, which sags into its start shape): the trial's shapes count from its end."""
 
     name: str
     targets: Mapping[str, float]
     exit: Exit
     ramp_s: float = 0.0
+    setup: bool = False
 
     @property
     def switch_name(self) -> str | None:

@@ -17,6 +17,13 @@ class LogError(PaperVizError):
         self.hint = hint
         super().__init__(f"{self.path}: {problem}" + (f" ({hint})" if hint else ""))
 
+    @property
+    def reason(self) -> str:
+        """What is wrong (and what to do) without the file's path: for an answer to someone who
+        does not know where the file lies, such as a web server's client (the path is the
+        server's own, or a temporary file's)."""
+        return self.problem + (f" ({self.hint})" if self.hint else "")
+
 
 class BagImportError(LogError):
     """A bag that cannot be imported: names the topic and the cause."""

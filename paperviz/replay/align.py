@@ -91,6 +91,32 @@ class Alignment:
     def a_time(self, t_b: float) -> float:
         return t_b - self.shift_s
 
+    def b_shown(self, t_a: float, start_b_s: float, end_b_s: float) -> float:
+        """The second's time to show at t_a: b_time kept within its recording [start_b_s,
+        end_b_s] (s), so before it starts it shows its first frame (never a time before its
+        trial began, when nothing of it would be drawn), after it ends its last."""
+        return min(max(self.b_time(t_a), start_b_s), end_b_s)
+
+
+def _ms(seconds: float) -> str:
+    return f"{abs(seconds) * 1e3:.1f} ms"
+
+
+def trigger_sentence(alignment: Alignment, trigger_a_s: float, trigger_b_s: float) -> str:
+    """What the two triggers' times are and how far apart the alignment puts them, in words a
+    slide can carry: each one's own trial time, the shift the alignment applies (t_b = t_a +
+    shift_s), and the gap that leaves on the first's clock (exactly 0 when aligned at the
+    trigger without an offset)."""
+    anchor = "the start" if alignment.align == "start" else "the trigger" if alignment.align == "trigger" \
+        else alignment.align.replace(":", " ")
+    shift = alignment.shift_s
+    clock = "B's clock = A's" + ("" if abs(shift) < 5e-5 else f" {'+' if shift > 0 else '−'} {_ms(shift)}")
+    on_a = alignment.a_time(trigger_b_s)
+    gap = on_a - trigger_a_s
+    when = "at the same moment as A's" if abs(gap) < 5e-5 else f"{_ms(gap)} {'after' if gap > 0 else 'before'} A's"
+    return (f"A's trigger at {trigger_a_s:.3f} s, B's at {trigger_b_s:.3f} s (each in its own trial). "
+            f"Aligned at {anchor}: {clock}, so B's trigger comes {when} (at {on_a:.3f} s on A's clock).")
+
 
 def align(marks_a: list[Mark], marks_b: list[Mark], how: str = "start", offset_s: float = 0.0,
           start_a_s: float = 0.0, start_b_s: float = 0.0) -> Alignment:

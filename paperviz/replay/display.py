@@ -10,9 +10,11 @@ sheet: it has no 3D view.
 from __future__ import annotations
 
 import re
+from functools import cached_property
 
 import numpy as np
 
+from paperviz.log import decode
 from paperviz.replay.align import Mark
 from paperviz.replay.recording import Recording
 from paperviz.rotation import quaternion
@@ -52,6 +54,20 @@ class RecordingScene:
             return None
         mids = self.model.fold_mid_rest
         return int(np.argmin(np.hypot(mids[:, 0] - float(hit["x"]), mids[:, 1] - float(hit["y"]))))
+
+    @cached_property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) m: the lowest and highest x, y, z the sheet reaches over the whole recording
+        (its rest state when no state is stored), for a view that keeps it in sight."""
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for m in self.recording.reader.messages("/sheet/state"):
+            q = decode.sheet_state(m).positions
+            if q.shape == (self.model.particle_count, 3):
+                lo, hi = np.minimum(lo, q.min(axis=0)), np.maximum(hi, q.max(axis=0))
+        if not np.isfinite(lo).all():
+            rest = self.model.particle_q_rest
+            lo, hi = rest.min(axis=0), rest.max(axis=0)
+        return np.stack([lo, hi])
 
     def at(self, t: float) -> DisplayFrame | None:
         rec = self.recording

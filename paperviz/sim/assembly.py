@@ -106,9 +106,9 @@ def assemble(setup: TrialSetup, predictor: MarkerPredictor | None = None) -> Tri
     pipeline = VisionPipeline(setup.calibration, trigger_settings=settings, predictor=predictor)
     trigger: Trigger
     if config.trigger in ("vision", "predictive"):
-        trigger = VisionTrigger(events)
+        trigger = VisionTrigger()
     elif config.trigger == "oracle":
-        trigger = OracleTrigger(model, setup.layouts, settings, events)
+        trigger = OracleTrigger(model, setup.layouts, settings)
     else:
         trigger = NoTrigger()
     return TrialParts(

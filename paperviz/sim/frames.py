@@ -24,9 +24,13 @@ class TrialEvent:
 
     - "switch": the program left a phase: {phase, reason, edge (a straight-edge exit's, or
       None), trigger (that exit's name in the seed's procedure: "t", "t1", "t2", or None),
-      next (the phase it went on to, or None at the end)};
-    - "trigger": the trial's straightness trigger fired on an edge: {edge, reason
-      ("straight", "sign-change", "predicted"), bend, source ("vision" or "oracle")};
+      source (what ended a straight phase: "camera", "predicted dot", "oracle", "fixed
+      time", or None: a timeout, or not a straight phase), elapsed_s (how long the phase
+      lasted), next (the phase it went on to, or None at the end)};
+    - "trigger": the trigger fired on the edge the current phase waits for, ending it (the
+      switch follows at the same time): {edge, reason ("straight", "sign-change", "lead"),
+      bend, source ("camera", "predicted dot" or "oracle"), trigger (the switch's name),
+      phase};
     - "shape": the sheet's shape changed (seen at a camera frame): {shape, previous};
     - "crease": a fold became a crease: CreaseEvent.to_dict();
     - "slip": a pad slipped: SlipEvent.to_dict().
@@ -43,11 +47,12 @@ class TrialEvent:
     def message(self) -> str:
         """One line for a person (the log's /events, the live page)."""
         d = self.detail
-        if self.kind == "switch":
+        if self.kind == "switch":  # paperviz.replay.recording parses this line in a log
             named = f" {d['trigger']}" if d.get("trigger") else ""
             return f"phase {d['phase']} ended at {self.time_s:.3f} s ({d['reason']}{named})"
         if self.kind == "trigger":
-            return f"{d['source']} trigger: the {d['edge']} edge went straight at {self.time_s:.3f} s ({d['reason']})"
+            return (f"{d['trigger']}: {_SOURCES[d['source']]} saw the {_EDGES[d['edge']]} edge "
+                    f"{_HOW[d['reason']]} at {self.time_s:.3f} s")
         if self.kind == "shape":
             return f"shape {d['shape']}"
         if self.kind == "crease":
@@ -55,6 +60,13 @@ class TrialEvent:
         if self.kind == "slip":
             return f"the {d['pad']} pad slipped at {d['time_s']:.3f} s ({d['force_n']:.1f} N > {d['limit_n']:.1f} N)"
         return f"{self.kind} at {self.time_s:.3f} s"
+
+
+_EDGES = {"alpha": "α", "beta": "β"}
+_SOURCES = {"camera": "the camera", "predicted dot": "the camera (a hidden dot predicted)",
+            "oracle": "the oracle (the simulator's true bend)"}
+_HOW = {"straight": "go straight", "sign-change": "cross straight between two frames",
+        "lead": "about to go straight (its trend, a few ms ahead for the hand's lag)"}
 
 
 @dataclass(frozen=True)

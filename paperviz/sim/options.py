@@ -42,7 +42,10 @@ def _integral(value: object) -> object:
 JsonInt = Annotated[int, BeforeValidator(_integral)]
 Scenario = Literal[SCENARIOS]  # type: ignore[valid-type]
 Trigger = Literal[TRIGGERS]  # type: ignore[valid-type]
-Paper = Literal[PRESETS]  # type: ignore[valid-type]
+# The real sizes first: the 18 cm square of the seed's simulation cannot be done with one hand
+# (paperviz.sim.limits), so a list offers it last.
+PAPERS = (*(p for p in PRESETS if p != "paper-sim"), "paper-sim")
+Paper = Literal[PAPERS]  # type: ignore[valid-type]
 Orientation = Literal[ORIENTATIONS]  # type: ignore[valid-type]
 CurlAxis = Literal["alpha", "beta"]
 OCCLUSION_RANGE = f"start_s from 0 to {OCCLUSION_MAX_S:g} s and duration_s > 0 and ≤ {OCCLUSION_MAX_S:g} s"

@@ -22,7 +22,7 @@ def _direct(spec: PaperSpec) -> Program:
     """From the sagging D straight to A's pose in one quick move (0.1 s), skipping B and C."""
     k = spec.size_x_m / operations.REFERENCE_WIDTH_M
     return Program("skip-the-flat-stage", (
-        Phase("grasp", {}, Exit.after(0.5)),
+        Phase("grasp", {}, Exit.after(0.5), setup=True),
         Phase("to-A", {"tilt_rad": 0.5, "inward_m": 0.04 * k}, Exit.after(0.1), ramp_s=0.1),
         Phase("hold", {}, Exit.after(0.6)),
     ), initial={"inward_m": 0.0, "tilt_rad": 0.0, "lift_m": 0.0})

@@ -228,17 +228,34 @@ class BendComparison(Protocol):
     time_s: np.ndarray
     b: np.ndarray
     difference: np.ndarray
-    trigger_gap_s: float | None
 
 
-def plot_comparison(panels: Sequence[CameraPanel], time_s: np.ndarray, bend: np.ndarray, edge: str, t: float,
-                    trigger_s: float | None, comparison: BendComparison | None = None, align: str | None = None,
-                    dpi: int = 110) -> bytes:
-    """PNG bytes: the panels' camera frames above A's bend of edge (time_s, bend: (K,) on A's
-    clock), with B's aligned bend and the difference when compared (aligned at align), A's
-    trigger and the time t marked."""
+TITLE_CHARS = 62  # a camera panel's title wrapped at this many characters: half a 10-inch figure at 9 pt
+BEND_MARGIN = 0.12  # the bend axis reaches this fraction beyond the data, each way
+MIN_BEND_RAD = 0.1  # and at least ± this (a flat trace is not blown up to fill the chart)
+
+
+def bend_limits(*series: np.ndarray) -> tuple[float, float]:
+    """The bend axis's (low, high) in rad: every finite value of the series (and 0) inside, a
+    margin beyond them, at least ±MIN_BEND_RAD."""
+    finite = np.concatenate([np.asarray(x, dtype=np.float64)[np.isfinite(x)] for x in series] + [np.zeros(1)])
+    lo, hi = float(finite.min()), float(finite.max())
+    pad = BEND_MARGIN * max(hi - lo, 2 * MIN_BEND_RAD)
+    return min(lo - pad, -MIN_BEND_RAD), max(hi + pad, MIN_BEND_RAD)
+
+
+def comparison_figure(panels: Sequence[CameraPanel], time_s: np.ndarray, bend: np.ndarray, edge: str, t: float,
+                      trigger_s: float | None, comparison: BendComparison | None = None,
+                      caption: str | None = None, dpi: int = 110):  # type: ignore[no-untyped-def]
+    """The matplotlib figure: the panels' camera frames (titles wrapped to fit their half)
+    above A's bend of edge (time_s, bend: (K,) on A's clock), with B's aligned bend and the
+    difference when compared, A's trigger and the time t marked, the axis scaled to the data;
+    caption (the alignment in words) above the plot. A solid and wide, B dashed and narrow on
+    top of it, so two equal traces both show."""
+    import textwrap
+
     plt = _pyplot()
-    fig = plt.figure(figsize=(10, 7.2), dpi=dpi)
+    fig = plt.figure(figsize=(10, 7.2), dpi=dpi, layout="constrained")
     grid = fig.add_gridspec(2, len(panels), height_ratios=[1.1, 1.0])
     for k, panel in enumerate(panels):
         ax = fig.add_subplot(grid[0, k])
@@ -246,27 +263,37 @@ def plot_comparison(panels: Sequence[CameraPanel], time_s: np.ndarray, bend: np.
             ax.imshow(panel.image)
         else:
             ax.text(0.5, 0.5, "no camera frames", ha="center", va="center", transform=ax.transAxes)
-        ax.set_title(f"{panel.name}: {panel.label}\nt = {panel.time_s:.3f} s · {panel.phase or '—'} · shape "
-                     f"{panel.shape or '—'}", fontsize=9)
+        title = textwrap.fill(f"{panel.name}: {panel.label}", TITLE_CHARS * (2 if len(panels) == 1 else 1))
+        ax.set_title(f"{title}\nt = {panel.time_s:.3f} s · {panel.phase or '—'} · shape {panel.shape or '—'}",
+                     fontsize=9)
         ax.axis("off")
     ax = fig.add_subplot(grid[1, :])
-    ax.plot(time_s, bend, color="#1f77b4", lw=1.8, label=f"A ({edge})")
+    shown = [bend]
+    ax.plot(time_s, bend, color="#1f77b4", lw=3.4, alpha=0.75, label=f"A ({edge})", zorder=2)
     if comparison is not None:
         c = comparison
-        ax.plot(c.time_s, c.b, color="#d62728", lw=1.8, label="B (aligned)")
-        ax.plot(c.time_s, c.difference, color="#555555", lw=1.0, ls="--", label="A − B")
-        if c.trigger_gap_s is not None:
-            ax.text(0.01, 0.95, f"B's trigger {c.trigger_gap_s * 1e3:+.1f} ms from A's (aligned at {align})",
-                    transform=ax.transAxes, va="top", fontsize=9)
+        ax.plot(c.time_s, c.b, color="#d62728", lw=1.6, ls=(0, (5, 3)), label="B (aligned)", zorder=3)
+        ax.plot(c.time_s, c.difference, color="#555555", lw=1.0, ls=":", label="A − B", zorder=2)
+        shown += [c.b, c.difference]
+    if caption:
+        ax.set_title(textwrap.fill(caption, 120), fontsize=9, loc="left")
     if trigger_s is not None:
         ax.axvline(trigger_s, color="#1f77b4", lw=0.8, ls=":")
     ax.axvline(t, color="#f5a623", lw=1.5)
     ax.axhline(0.0, color="#999999", lw=0.6)
-    ax.set_ylim(-3, 3)
+    ax.set_ylim(*bend_limits(*shown))
     ax.set_xlabel("time (s, A's clock)")
     ax.set_ylabel("bend (rad)")
-    ax.legend(loc="lower left", fontsize=8)
-    fig.tight_layout()
+    ax.legend(loc="best", fontsize=8)
+    return fig
+
+
+def plot_comparison(panels: Sequence[CameraPanel], time_s: np.ndarray, bend: np.ndarray, edge: str, t: float,
+                    trigger_s: float | None, comparison: BendComparison | None = None, caption: str | None = None,
+                    dpi: int = 110) -> bytes:
+    """PNG bytes of comparison_figure (same arguments)."""
+    plt = _pyplot()
+    fig = comparison_figure(panels, time_s, bend, edge, t, trigger_s, comparison, caption, dpi)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

@@ -18,15 +18,17 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from paperviz.hand.grasp import SPONGE_PAD
+from paperviz.paper.shapes import top_normals
 from paperviz.rotation import quaternion
 from paperviz.sim.frames import TrialFrame
 from paperviz.sim.setup import TrialSetup
 from paperviz.view.bends import frame_bends
+from paperviz.view.hand_geometry import HandLayout
 from paperviz.vision.markers import marker_points
 from paperviz.vision.render import FrameRenderer
 from paperviz.vision.trigger import TriggerSettings
 from paperviz.view.overlay import camera_overlay, encode_jpeg
-from paperviz.view.sheet import band_faces
+from paperviz.view.sheet import SheetColouring
 
 SHAPES = "ABCDE"
 
@@ -53,11 +55,13 @@ class PlotSamples:
 class DisplayFrame:
     """The trial at time_s as a page draws it (see the module docstring).
 
-    particle_q: (N, 3) float32; band_faces: one (T_b, 3) uint32 array per curvature band
-    (view.sheet); markers: (M, 3) float32 dot centres of every tracked edge, edge by edge,
+    particle_q: (N, 3) float32; sheet_bands: one (vertices (V_b, 3) float32, faces (F_b, 3)
+    uint32) mesh per curvature band, empty where the sheet does not reach it (view.sheet);
+    markers: (M, 3) float32 dot centres of every tracked edge, edge by edge,
     with marker_edge (M,) the edge of each and marker_found (M,) whether vision found it
     this frame; pads: finger name → ((w, x, y, z), (x, y, z)); fingers: (F, 3, 3) float32
-    joint 0, joint 1 and tip of each finger; creases: (K, 2, 3) float32 creased grid edges;
+    joint 0, joint 1 and tip of each finger; creases: (K, 2, 3) float32 creased grid edges,
+    crease_normals: (K, 3) float32 the sheet's top normal at each (to draw it on both sides);
     slipped: the pads that slipped so far; image_jpeg: the camera view (view.overlay) when
     asked for, of the latest frame the camera took (rendered here when vision did not render
     it: open loop); seen_shape:
@@ -69,13 +73,14 @@ class DisplayFrame:
     shape: str
     seen_shape: str | None
     particle_q: np.ndarray
-    band_faces: tuple[np.ndarray, ...]
+    sheet_bands: tuple[tuple[np.ndarray, np.ndarray], ...]
     markers: np.ndarray
     marker_edge: tuple[str, ...]
     marker_found: np.ndarray
     pads: dict[str, tuple[tuple[float, ...], tuple[float, ...]]]
     fingers: np.ndarray
     creases: np.ndarray
+    crease_normals: np.ndarray
     slipped: tuple[str, ...]
     samples: PlotSamples
     events: tuple[dict, ...]
@@ -91,11 +96,12 @@ class _Pending:
 class DisplayFrameBuilder:
     """The one place a DisplayFrame is made, for the live page (DisplayFrames) and the
     replay (replay.display): from the sheet's particles q it adds what the model of `setup`
-    gives (the curvature bands, the markers' 3D positions, the creased grid edges)."""
+    gives (the curvature bands' meshes, the markers' 3D positions, the creased grid edges)."""
 
     def __init__(self, setup: TrialSetup) -> None:
         self.model = setup.model
         self.layouts = setup.layouts
+        self.colouring = SheetColouring(self.model)
         # Each fold's grid edge: its hinge's edge particles (hinge_ids columns 0 and 1).
         self._fold_edges = self.model.hinge_ids[self.model.fold_hinges[:, 0], :2]
         self.marker_edge = tuple(layout.edge for layout in self.layouts for _ in range(layout.count))
@@ -111,19 +117,21 @@ class DisplayFrameBuilder:
         found = np.ones(len(markers), dtype=bool) if marker_found is None else np.asarray(marker_found, dtype=bool)
         folds = np.asarray(folds, dtype=np.int64)
         creases = q[self._fold_edges[folds]] if len(folds) else np.zeros((0, 2, 3))
+        normals = top_normals(self.model, q)[self._fold_edges[folds]].mean(axis=1) if len(folds) else np.zeros((0, 3))
         return DisplayFrame(
             time_s=time_s,
             phase=phase,
             shape=shape,
             seen_shape=seen_shape,
             particle_q=q.astype(np.float32),
-            band_faces=tuple(band_faces(self.model, q)),
+            sheet_bands=self.colouring.bands(q),
             markers=markers.astype(np.float32),
             marker_edge=self.marker_edge,
             marker_found=found,
             pads=pads,
             fingers=np.asarray(fingers, dtype=np.float32).copy(),
             creases=np.asarray(creases, dtype=np.float32),
+            crease_normals=np.asarray(normals, dtype=np.float32),
             slipped=tuple(slipped),
             samples=samples,
             events=tuple(events),
@@ -220,7 +228,9 @@ class SceneSetup:
     centre, (w, x, y, z) of its frame — x right, y down, z forward — and vertical field of
     view, rad), the fingers' names and pad boxes (width, depth, thickness m), the program's
     phases, the edges the camera tracks for the trigger (none unless the trigger is the
-    camera's), the trigger's straight threshold (rad), and the trial's parameters."""
+    camera's), the trigger's straight threshold (rad), the trial's parameters, what the
+    hand is made of to draw it as solids (view.hand_geometry), and the set-up phases (their
+    sheet is not yet a shape of the trial: the pages say "set-up" and plot no shape)."""
 
     grid: tuple[int, int]
     sheet_size_m: tuple[float, float]
@@ -235,6 +245,8 @@ class SceneSetup:
     straight_bend_rad: float
     frame_s: float
     config: dict
+    hand: HandLayout | None = None
+    setup_phases: tuple[str, ...] = ()  # the phases that set the trial up (the hand takes the flat sheet)
 
     @classmethod
     def of(cls, setup: TrialSetup) -> "SceneSetup":
@@ -255,4 +267,6 @@ class SceneSetup:
             straight_bend_rad=TriggerSettings().straight_bend,
             frame_s=1.0 / setup.config.fps,
             config=asdict(setup.config),
+            hand=HandLayout.of(setup.rig),
+            setup_phases=tuple(p.name for p in setup.program.phases if p.setup),
         )

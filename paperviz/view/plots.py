@@ -3,7 +3,13 @@
 `PlotHistory` collects the plot samples of every display frame and the trigger firings and
 phase switches among its events, and gives the series a uPlot chart draws: the edges' bends
 over time (what the camera measured, the simulator's truth, the trigger's straight band and
-a mark at every firing), and the shape over time as one row per letter.
+a mark at every firing), and the shape over time as one row per letter; the bend chart's y
+range (`bend_range_rad`, the whole run's bends and the band) and what each chart's legend says
+beside each series' name (the latest bends, the firings, the time in each shape).
+
+A camera bend past ±BEND_VALID_RAD is not a measurement (the camera's 3D estimate runs off, to
+±15 rad, when it sees the edge edge-on; the fit ignores it the same way): it is kept as "not
+seen", so the chart scales to what was measured and to the truth.
 """
 
 from __future__ import annotations
@@ -12,15 +18,38 @@ import math
 
 import numpy as np
 
+from paperviz.studies.fit.target import measured
 from paperviz.view.bends import EDGES, decimate, mark
 from paperviz.view.display import SHAPES, PlotSamples
 
-BEND_SERIES = ("time (s)", "α bend, camera", "β bend, camera", "α bend, true", "β bend, true", "straight +",
-               "straight −", "trigger fired", "hand switched", "edge not seen")
-BEND_RANGE_RAD = (-3.0, 3.0)  # the bend plot's fixed y range; the "edge not seen" marks sit near its bottom
-NOT_SEEN_AT = -2.7
+MIN_HALF_RANGE_RAD = 0.5  # the bend chart shows at least ±this, so a sheet at rest is not drawn as noise
+NOT_SEEN_FRACTION = 0.04  # the "edge not seen" marks sit this far up from the chart's bottom
 # Shape rows from the top: the goal A first.
 SHAPE_ROWS = {"A": 5.0, "B": 4.0, "C": 3.0, "D": 2.0, "E": 1.0}
+NO_READING = "—"
+
+
+def bend_range_rad(bends: np.ndarray, straight_bend_rad: float = 0.0) -> tuple[float, float]:
+    """A bend chart's y range (lo, hi) rad for these bends (any shape, NaN ignored): from the
+    lowest to the highest of them, of the straight band ±straight_bend_rad and of
+    ±MIN_HALF_RANGE_RAD, widened by a twentieth of that span on each side and out to a round
+    step (1, 2 or 5 × 10ⁿ, at most a fifth of the span), so that every peak and the band are
+    on the chart and the range moves only when the data pass it."""
+    finite = np.asarray(bends, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    half = max(abs(float(straight_bend_rad)), MIN_HALF_RANGE_RAD)
+    lo = min(float(finite.min()) if finite.size else 0.0, -half)
+    hi = max(float(finite.max()) if finite.size else 0.0, half)
+    span = hi - lo
+    lo, hi = lo - span / 20, hi + span / 20
+    power = 10.0 ** math.floor(math.log10(span / 5))
+    step = max(m * power for m in (1.0, 2.0, 5.0) if m * power <= span / 5)
+    return round(math.floor(lo / step) * step, 12), round(math.ceil(hi / step) * step, 12)  # no 0.6000000000000001
+
+
+def reading(value: float) -> str:
+    """A bend as a legend shows it: "−0.84" (rad, two decimals, a true minus), "—" for NaN."""
+    return f"{value:.2f}".replace("-", "−") if math.isfinite(value) else NO_READING
 
 
 class PlotHistory:
@@ -39,8 +68,8 @@ class PlotHistory:
 
     def add(self, samples: PlotSamples, events=()) -> None:
         if len(samples):
-            self._chunks.append(np.stack([samples.time_s, samples.seen_alpha, samples.seen_beta, samples.true_alpha,
-                                          samples.true_beta, samples.shape], axis=1))
+            self._chunks.append(np.stack([samples.time_s, measured(samples.seen_alpha), measured(samples.seen_beta),
+                                          samples.true_alpha, samples.true_beta, samples.shape], axis=1))
             self._rows = None
         for e in events:
             if e["kind"] == "trigger":
@@ -59,6 +88,43 @@ class PlotHistory:
     def __len__(self) -> int:
         return len(self._all())
 
+    def bend_range_rad(self) -> tuple[float, float]:
+        """The bend chart's y range (rad) for every sample so far, decimated away or not
+        (bend_range_rad of the camera's and the true bends and the straight band)."""
+        return bend_range_rad(self._all()[:, 1:5], self.straight_bend_rad)
+
+    def bend_readings(self) -> tuple[str, ...]:
+        """What the bend chart's legend says after each series' name (time excluded, 9
+        strings): each bend's latest value (reading(), "—" while it has none), the straight
+        band's edges ("+0.02", "−0.02"), the firings and the hand's switches so far ("×1"),
+        and for how long a watched edge was not seen ("0.12 s"); all "—" before any sample."""
+        rows = self._all()
+        if not len(rows):
+            return (NO_READING,) * (len(EDGES) * 2 + 5)
+        latest = [reading(rows[-1, col]) for col in range(1, 5)]
+        lost = self._lost(rows)
+        band = reading(self.straight_bend_rad)
+        return (*latest, f"+{band}", f"−{band}", f"×{len(self.triggers)}", f"×{len(self.hand_switches)}",
+                f"{_seconds(rows[:, 0], lost):.2f} s")
+
+    def shape_readings(self) -> tuple[str, ...]:
+        """What the shape chart's legend says after each letter (5 strings, A first): how long
+        the sheet has been in that shape so far ("0.35 s"), "—" for a shape it never took."""
+        rows = self._all()
+        shape = np.where(np.isfinite(rows[:, 5]), rows[:, 5], -1).astype(int)
+        out = []
+        for k in range(len(SHAPES)):
+            there = shape == k
+            out.append(f"{_seconds(rows[:, 0], there):.2f} s" if there.any() else NO_READING)
+        return tuple(out)
+
+    def _lost(self, r: np.ndarray) -> np.ndarray:
+        """(K,) bool: a watched edge had no camera bend at that sample (rows r of _all())."""
+        lost = np.zeros(len(r), dtype=bool)
+        for edge in self.watched:
+            lost |= ~np.isfinite(r[:, 1 + EDGES.index(edge)])
+        return lost
+
     def _kept(self, max_points: int) -> np.ndarray:
         n = len(self._all())
         return decimate(n, math.ceil(n / max(2, max_points)))
@@ -70,22 +136,18 @@ class PlotHistory:
         NaN except at the sample nearest each firing of the straightness trigger, switch marks
         at each switch of the hand out of a phase that waited for a straight edge (by its
         trigger, its fixed time or its timeout): there they are the edge's camera bend (its
-        true bend without one). "Not seen" is NOT_SEEN_AT where a watched edge has no camera
-        bend, NaN elsewhere."""
+        true bend without one). "Not seen" is near the bottom of bend_range_rad()
+        (NOT_SEEN_FRACTION of it up) where a watched edge has no camera bend, NaN elsewhere."""
         rows = self._all()
         keep = self._kept(max_points)
         r = rows[keep] if len(rows) else np.full((1, 6), np.nan)
         t = r[:, 0] if len(rows) else np.zeros(1)
         marks = self._marks(t, r, self.triggers)
         switched = self._marks(t, r, self.hand_switches)
-        flat = np.full(len(t), self.straight_bend_rad)
-        cols = [1 + EDGES.index(e) for e in self.watched]
-        lost = np.zeros(len(t), dtype=bool)
-        for col in cols:
-            lost |= ~np.isfinite(r[:, col])
-        if not len(rows):
-            lost[:] = False
-        not_seen = np.where(lost, NOT_SEEN_AT, np.nan)
+        flat = np.full(len(t), self.straight_bend_rad if len(rows) else np.nan)  # no lone dot before a run
+        lost = self._lost(r) if len(rows) else np.zeros(len(t), dtype=bool)
+        lo, hi = self.bend_range_rad()
+        not_seen = np.where(lost, lo + NOT_SEEN_FRACTION * (hi - lo), np.nan)
         return (t, r[:, 1], r[:, 2], r[:, 3], r[:, 4], flat, -flat, marks, switched, not_seen)
 
     @staticmethod
@@ -107,3 +169,12 @@ class PlotHistory:
         for k, letter in enumerate(SHAPES):
             out.append(np.where(shape == k, SHAPE_ROWS[letter], np.nan))
         return tuple(out)
+
+
+def _seconds(t: np.ndarray, where: np.ndarray) -> float:
+    """How long (s) the samples at times t (K,) flagged in where (K,) last, each sample
+    counting until the next one (the last one as long as the one before it)."""
+    if len(t) < 2:
+        return 0.0
+    dt = np.diff(t, append=2 * t[-1] - t[-2])
+    return float(dt[where].sum())

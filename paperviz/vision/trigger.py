@@ -69,7 +69,7 @@ class TriggerEvent:
         (frames without a measurement count too).
     from_sign : int
         +1 or −1: the sign of the bend the edge was armed with.
-    reason : "straight", "sign-change" or "predicted"
+    reason : "straight", "sign-change" or "lead"
         |bend| fell below ``straight_bend``, the bend jumped across zero between two
         measured frames without a straight frame in between, or (with ``lead_s``) the
         bend's trend reaches straight within the lead.
@@ -80,7 +80,7 @@ class TriggerEvent:
     time_s: float
     frame: int
     from_sign: int
-    reason: Literal["straight", "sign-change", "predicted"]
+    reason: Literal["straight", "sign-change", "lead"]
     bend: float
 
 
@@ -153,7 +153,7 @@ class StraightnessTrigger:
                 rate = (abs(b_prev) - abs(bend)) / max(time_s - t_prev, 1e-9)  # |bend| falling per s
                 self._previous = (time_s, bend)
                 if rate > 0.0 and abs(bend) - rate * s.lead_s < s.straight_bend:
-                    return self._fire(time_s, bend, "predicted")
+                    return self._fire(time_s, bend, "lead")
             self._previous = (time_s, bend)
             return None
         self._previous = (time_s, bend)
@@ -169,7 +169,7 @@ class StraightnessTrigger:
             self._armed = sign
         return None
 
-    def _fire(self, time_s: float, bend: float, reason: Literal["straight", "sign-change", "predicted"]) -> TriggerEvent:
+    def _fire(self, time_s: float, bend: float, reason: Literal["straight", "sign-change", "lead"]) -> TriggerEvent:
         event = TriggerEvent(time_s=time_s, frame=self._frame, from_sign=self._armed, reason=reason, bend=bend)
         self._armed = 0
         self._candidate = 0

@@ -157,6 +157,6 @@ def test_the_predictive_trigger_sees_through_a_hidden_dot(server, pages):
     run(page)
     wait_for(lambda: "Success" in status(page) or "Failure" in status(page), timeout_s=240)
     assert "Success" in status(page), status(page)
-    events = page.locator("p, li").filter(has_text="predictive trigger").all_inner_texts()
-    assert any("went straight" in e for e in events), events  # the switch came from the prediction
+    events = page.locator("p, li").filter(has_text="hidden dot predicted").all_inner_texts()
+    assert any("go straight" in e for e in events), events  # the switch came from the prediction
     assert page.errors == []

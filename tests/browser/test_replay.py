@@ -3,7 +3,10 @@ with a simulation and with a robot's recording, and the link that reopens a view
 
 from __future__ import annotations
 
+import json
+import re
 import time
+import urllib.request
 from urllib.parse import unquote
 
 from tests.browser.live_page import (
@@ -72,7 +75,7 @@ def test_side_by_side_with_a_simulation_one_clock_drives_both(server, pages):
     later = _both_advance(page)
     assert later[0] > first[0] and later[1] > first[1]  # one clock, both moving
     assert abs((later[1] - later[0]) - (first[1] - first[0])) < 1e-6  # at the same pace
-    assert "B's trigger comes" in markdown(page, "B's trigger")
+    assert "so B's trigger comes" in markdown(page, "A's trigger at")
     assert page.locator("canvas").nth(1).screenshot() != plot_before  # the comparison plot is drawn
     assert canvas_variance(page) > 50
     assert page.errors == []
@@ -85,7 +88,7 @@ def test_side_by_side_with_a_robots_recording_aligned_at_the_trigger(server, pag
     a, b = markdown(page, "A "), markdown(page, "B ")
     assert shown_time(a) == 1.356 and "synthetic robot" in b
     assert abs(shown_time(b) - 1.360) < 0.003  # its own trigger (found in its camera's bends)
-    assert "ms" in markdown(page, "B's trigger")
+    assert "so B's trigger comes" in markdown(page, "A's trigger at")
     wait_for(lambda: image_src(page, 1) != "", timeout_s=20)  # the robot's camera frame shows
     assert page.errors == []
 
@@ -133,7 +136,38 @@ def test_the_hardware_path_a_robots_bag_beside_a_simulation_of_it(server, pages)
     wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=30)
     ta, tb = _both_advance(page)
     assert ta == 1.39 and abs(tb - 1.386) < 0.01  # the simulation's trigger (1.356 s) against the bag's (1.360 s)
-    gap = markdown(page, "B's trigger")
-    assert "ms before" in gap or "ms after" in gap
+    gap = markdown(page, "A's trigger at")
+    assert "A's trigger at 1.360 s, B's at 1.356 s" in gap and "B's clock = A's − 4.0 ms" in gap
+    assert "so B's trigger comes at the same moment as A's (at 1.360 s on A's clock)" in gap
     wait_for(lambda: image_src(page, 0) != "" and image_src(page, 1) != "", timeout_s=20)
     assert page.errors == []
+
+
+def stored_runs(server) -> list[str]:
+    with urllib.request.urlopen(server.url + "/api/sessions") as r:
+        return sorted(s["id"] for s in json.load(r)["sessions"] if s["kind"] == "run")
+
+
+def test_a_simulation_for_b_is_shown_from_the_start_and_stored_once(server, pages):
+    """At the first moment B shows its first frame at a time of its own trial (not −0.002 s
+    and no sheet), the alignment names both triggers' times, and a second page load shows
+    the same stored run instead of storing another copy."""
+    url = server.url + f"/replay?a={A}&b=sim&align=trigger"
+    page = pages(url)
+    opened(page)
+    wait_for(lambda: "the simulation" in markdown(page, "A:"), timeout_s=180)
+    wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=30)
+    b = markdown(page, "B ")
+    assert float(re.search(r"t = (-?[\d.]+) s", b).group(1)) >= 0.0, b
+    wait_for(lambda: image_src(page, 1) != "", timeout_s=20)  # B's first camera frame
+    sentence = markdown(page, "A's trigger at")
+    assert "(each in its own trial). Aligned at the trigger: B's clock = A's" in sentence
+    assert "B's trigger comes at the same moment as A's" in sentence
+    assert canvas_variance(page) > 50
+    runs = stored_runs(server)
+    again = pages(url)
+    opened(again)
+    wait_for(lambda: "the simulation" in markdown(again, "A:"), timeout_s=120)
+    assert markdown(again, "A:") == markdown(page, "A:")  # the same run, by its label
+    assert stored_runs(server) == runs
+    assert page.errors == [] and again.errors == []

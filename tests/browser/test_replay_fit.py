@@ -31,7 +31,7 @@ def test_simulate_with_fitted_parameters_beside_a_robots_recording(server, pages
     # tabs may still hold for a while: as long to appear as the fitted run's message above.
     wait_for(lambda: shown_time(markdown(page, "B ")) is not None, timeout_s=120)
     assert "one-handed A4 vision" in markdown(page, "B ")  # B: the closed-loop trial with the fitted values
-    assert "ms" in markdown(page, "B's trigger")
+    assert "so B's trigger comes" in markdown(page, "A's trigger at")
     link = markdown(page, "Link to this view:")
     assert "b=fit" in link and "fit=bending%2Cdrag" in link
     assert page.errors == []

@@ -32,7 +32,7 @@ def outcome(path: Path) -> dict:
 def test_run_has_an_option_for_every_field_by_its_kebab_name():
     help_text = runner.invoke(app, ["run", "--help"]).stdout
     options = set(re.findall(r"^\s+(--[a-z-]+)", help_text, flags=re.M))
-    assert options == {"--" + f.replace("_", "-") for f in RunOptions.model_fields} | {"--json", "--record", "--help"}
+    assert options == {"--" + f.replace("_", "-") for f in RunOptions.model_fields} | {"--json", "--record", "--expect", "--help"}
 
 
 def test_the_short_edge_sample_is_re_created_from_the_command_line():
@@ -47,6 +47,7 @@ def test_the_short_edge_sample_is_re_created_from_the_command_line():
     assert {k: got["config"][k] for k in config} == config
     assert all(got["config"][k] == getattr(TrialConfig(), k) for k in set(got["config"]) - set(config))  # newer
     assert got["shape_sequence"] == sample["shape_sequence"] and sample["shape_sequence"][-1] == "D"
+    assert got["shape_sequence"][0] == "D"  # the set-up's flat sheet is not a shape of the trial
     assert got["trigger_times"] == sample["trigger_times"]
     assert (got["success"], got["failure"]) == (False, "wrong-final-shape")
 

@@ -63,7 +63,8 @@ def test_every_number_has_a_range_and_every_field_a_description():
 
 def test_the_choices_are_the_libraries_own():
     schema = RunOptions.model_json_schema()["properties"]
-    assert tuple(schema["paper"]["enum"]) == PRESETS
+    assert sorted(schema["paper"]["enum"]) == sorted(PRESETS)
+    assert schema["paper"]["enum"][-1] == "paper-sim"  # last: one hand cannot lock it (paperviz/sim/limits.py)
     assert set(schema["trigger"]["enum"]) == set(get_args(TriggerMode))
     assert set(schema["scenario"]["enum"]) == {"two-handed", "one-handed"}
 
@@ -92,7 +93,7 @@ def test_one_message_per_field_saying_what_it_takes():
     assert list(got) == ["trigger", "paper", "seed", "fps", "orientation", "occlusion"]  # the model's order
     assert got["seed"] == "must be an integer from 0 to 2147483647"
     assert got["fps"] == "must be a number from 50 to 1000 frames/s"
-    assert got["paper"] == "must be one of 'paper-sim', 'A4', 'A5', 'B5', 'Letter'"
+    assert got["paper"] == "must be one of 'A4', 'A5', 'B5', 'Letter', 'paper-sim'"
     assert got["trigger"] == "must be one of 'vision', 'open-loop', 'oracle', 'predictive'"
     assert got["orientation"] == "must be 'short', 'long' or null"
     assert got["occlusion"].startswith("must be [start_s, duration_s] with start_s from 0")

@@ -59,15 +59,15 @@ def test_a_summary_reads_no_chunk_and_says_what_the_trial_was(no_chunk):
     s = summarize(SAMPLE)
     assert isinstance(s, SessionSummary)
     assert (s.operation, s.paper, s.trigger, s.seed, s.program) == ("one-handed", "A4", "vision", 0, "one-handed")
-    assert (s.success, s.failure, s.shape_sequence) == (True, None, ("C", "D", "E", "C", "A"))
+    assert (s.success, s.failure, s.shape_sequence) == (True, None, ("D", "E", "C", "A"))
     assert s.outcome_from == "metadata" and s.source == "simulator" and not s.synthetic
     assert s.indexed and not s.recovered and s.note is None
     assert s.duration_s == pytest.approx(2.557) and s.end_s == pytest.approx(2.559)
     assert s.has("/camera/image") and s.topics["/trial/outcome"] == 1 and not s.has("/no/such")
     assert s.name == "one-handed-A4-vision" and s.size_bytes == SAMPLE.stat().st_size
-    assert s.label == "one-handed A4 vision · success, C→D→E→C→A · 2.56 s"
+    assert s.label == "one-handed A4 vision · success, D→E→C→A · 2.56 s"
     d = json.loads(json.dumps(s.to_dict(), allow_nan=False))
-    assert d["outcome"] == {"success": True, "failure": None, "shape_sequence": ["C", "D", "E", "C", "A"]}
+    assert d["outcome"] == {"success": True, "failure": None, "shape_sequence": ["D", "E", "C", "A"]}
     assert d["topics"] == s.topics and d["label"] == s.label and d["recovered"] is False
 
 

@@ -12,6 +12,7 @@ from paperviz.replay.align import align, anchors
 from paperviz.replay.display import RecordingScene
 from paperviz.replay.export import comparison_png
 from paperviz.replay.recording import GREEN, Recording
+from paperviz.view.sheet import area_m2
 
 SESSIONS = Path(__file__).resolve().parents[2] / "sessions"
 
@@ -65,7 +66,8 @@ def test_a_simulated_recording_is_drawn_in_3d(one_handed):
     scene = RecordingScene(one_handed)
     f = scene.at(1.35)  # the free end flipped to E, the camera about to see β straight
     assert f.particle_q.shape == (scene.model.particle_count, 3)
-    assert sum(len(x) for x in f.band_faces) == len(scene.model.triangles)
+    assert sum(area_m2(v, faces) for v, faces in f.sheet_bands if len(faces)) == pytest.approx(
+        area_m2(f.particle_q, scene.model.triangles), rel=1e-4)  # the curvature bands share out the whole sheet
     assert set(f.pads) == {"first", "middle", "third"} and f.markers.shape == (4, 3)
     assert f.shape == "E" and f.phase == "swing-down"
 

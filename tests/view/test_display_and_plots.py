@@ -11,7 +11,8 @@ from paperviz.sim.what_if import what_if
 from paperviz.sim.config import TrialConfig
 from paperviz.sim.trial import Trial
 from paperviz.view.display import DisplayFrames, SceneSetup
-from paperviz.view.plots import NOT_SEEN_AT, PlotHistory
+from paperviz.view.plots import PlotHistory
+from paperviz.view.sheet import BAND_COLORS, area_m2
 
 
 def displayed(trial: Trial, every: int = 15):
@@ -45,7 +46,9 @@ def test_a_display_frame_is_small_and_draws_the_sheet_hand_and_markers(one_hande
     trial, shown = one_handed
     d = shown[len(shown) // 2]
     assert d.particle_q.dtype == np.float32 and d.particle_q.shape == (trial.setup.model.particle_count, 3)
-    assert sum(len(f) for f in d.band_faces) == len(trial.setup.model.triangles)
+    assert len(d.sheet_bands) == len(BAND_COLORS)  # the bands share out the whole sheet
+    assert sum(area_m2(v, f) for v, f in d.sheet_bands if len(f)) == pytest.approx(
+        area_m2(d.particle_q, trial.setup.model.triangles), rel=1e-4)
     assert d.markers.shape == (4, 3) and d.marker_edge == ("beta",) * 4 and d.marker_found.shape == (4,)
     assert sum(s.marker_found.all() for s in shown) > 0.8 * len(shown)  # the camera sees the dots most of the time
     assert set(d.pads) == set(trial.setup.finger_names) and d.fingers.shape == (3, 3, 3)
@@ -68,6 +71,9 @@ def test_creases_and_slips_are_drawn_where_they_happened():
     # each drawn crease is a grid edge of the sheet as it is now: its two particles
     spacing = max(trial.setup.spec.spacing_x_m, trial.setup.spec.spacing_y_m)
     assert np.all(np.linalg.norm(last.creases[:, 1] - last.creases[:, 0], axis=1) < 1.2 * spacing)
+    # with the sheet's top normal there, so the line is drawn just off both sides of the paper
+    assert last.crease_normals.shape == (len(last.creases), 3)
+    np.testing.assert_allclose(np.linalg.norm(last.crease_normals, axis=1), 1.0, atol=0.05)
     assert shown[0].creases.shape == (0, 2, 3)
 
 
@@ -110,6 +116,18 @@ def test_an_edge_the_camera_did_not_see_is_marked():
     h.add(PlotSamples(np.array([0.1, 0.2, 0.3]), np.array([nan] * 3), np.array([0.5, nan, 0.4]),
                       np.zeros(3), np.zeros(3), np.array([3.0, 3.0, 3.0])))
     not_seen = h.bend_series()[9]
-    assert np.isnan(not_seen[0]) and not_seen[1] == NOT_SEEN_AT and np.isnan(not_seen[2])
+    lo, hi = h.bend_range_rad()
+    assert np.isnan(not_seen[0]) and lo < not_seen[1] < lo + 0.1 * (hi - lo) and np.isnan(not_seen[2])  # at the bottom
     empty = PlotHistory(0.02).bend_series()
     assert all(len(s) == 1 for s in empty)  # a chart starts from one (empty) point
+
+
+def test_a_trial_set_up_is_shown_before_it_runs_and_built_once():
+    from paperviz.view.preview import preview
+
+    config = TrialConfig("two-handed", "predictive", "A4")
+    setup, first = preview(config)
+    assert setup.grid == (13, 18) and len(setup.finger_names) == 4 and setup.watched_edges == ("alpha", "beta")
+    assert first.time_s < 0.01 and first.shape in "CD" and not len(first.creases)
+    assert sum(area_m2(v, f) for v, f in first.sheet_bands if len(f)) == pytest.approx(0.21 * 0.297, rel=0.02)
+    assert preview(config)[1] is first  # every tab opening the page gets the one kept set-up

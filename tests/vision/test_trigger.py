@@ -129,7 +129,7 @@ def test_a_lead_fires_that_much_before_a_steadily_straightening_edge_is_straight
     bend = np.maximum(0.5 - 5.0 * t, -0.2)
     (on_time,) = run(StraightnessTrigger(), t, bend)
     (early,) = run(StraightnessTrigger(TriggerSettings(lead_s=0.008)), t, bend)
-    assert on_time.reason == "straight" and early.reason == "predicted"
+    assert on_time.reason == "straight" and early.reason == "lead"
     assert on_time.time_s - early.time_s == pytest.approx(0.008, abs=1 / FPS)
     assert early.bend > 0.02  # it fired on a still-curved frame
 

@@ -75,10 +75,16 @@ def test_an_error_answer_matches_its_documented_schema(server, openapi):
 
 
 def test_every_documented_error_has_a_schema(openapi):
+    """An API error is JSON with its schema; a page (its answer text/html) answers its errors as pages."""
+    def answers(operation, status):
+        return operation["responses"].get(status, {}).get("content", {})
+
     missing = [f"{method.upper()} {path} {status}" for path, operations in openapi["paths"].items()
-               for method, operation in operations.items() for status, response in operation["responses"].items()
-               if status[:1] in "45" and "application/json" not in response.get("content", {})]
+               for method, operation in operations.items() for status in operation["responses"]
+               if status[:1] in "45" and "application/json" not in answers(operation, status)
+               and not ("text/html" in answers(operation, "200") and "text/html" in answers(operation, status))]
     assert missing == []
+    assert "text/html" in answers(openapi["paths"]["/replay"]["get"], "429")  # what a refused page really sends
 
 
 def test_a_body_that_is_not_json_is_a_documented_400(server, openapi):

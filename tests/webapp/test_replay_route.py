@@ -1,4 +1,5 @@
-"""GET /replay opens a view of its own; its websocket is carried to that view only."""
+"""GET /replay parks its link's state under a token of its own; its websocket claims it and is
+carried to that page's own scene server only."""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ from starlette.websockets import WebSocketDisconnect
 
 from webapp.config import Settings
 from webapp.main import create_app
-from webapp.replay.views import TooManyViews
 
 
 @pytest.fixture(scope="module")
@@ -42,15 +42,19 @@ def test_bad_link_values_are_refused_and_a_made_up_token_gets_no_scene(client):
     assert closed.value.code == 1008
 
 
-def test_the_number_of_open_pages_is_capped(client):
+def test_the_number_of_open_pages_is_capped_per_address_and_in_all_and_a_refusal_says_why(client):
     views = client.app.state.replay
-    made = []
-    try:
-        while True:
-            made.append(views.open({}))
-    except TooManyViews:
-        pass
-    assert views.open_count == views.cap
-    assert client.get("/replay").status_code == 503
-    for t in made:
-        views._close(t)
+    before = set(views._views)
+    for _ in range(views.per_address + 1):
+        r = client.get("/replay")
+        if r.status_code != 200:
+            break
+    assert r.status_code == 429 and "from your address" in r.text and r.headers["retry-after"]
+    for t in set(views._views) - before:
+        views.close_view(t)
+    others = [views.open({}, f"10.1.{k // 250}.{k % 250}") for k in range(views.cap - views.open_count)]
+    assert len(others) > 0
+    r = client.get("/replay")
+    assert r.status_code == 503 and f"the server has {views.cap} replay pages open" in r.text
+    for t in set(views._views) - before:
+        views.close_view(t)

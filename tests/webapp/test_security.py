@@ -190,7 +190,7 @@ def _listening_addresses(port: int) -> set[str]:
 def test_the_scene_servers_own_sockets_listen_on_loopback_only(client):
     if not Path("/proc/net/tcp").exists():
         pytest.skip("needs Linux's /proc/net/tcp")
-    assert client.get("/replay").status_code == 200  # opens a replay view: a scene server of its own
+    assert client.get("/replay").status_code == 200  # parks a page; port() below starts its scene server
     views = client.app.state.replay
     ports = [client.app.state.viser.get_port()] + [views.port(token) for token in list(views._views)]
     outside = _outside_address()

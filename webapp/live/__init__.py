@@ -9,6 +9,8 @@ channel.py   WorkerChannel: the tab's worker as a state machine (idle, starting,
 feed.py      RunState (what a run has shown so far) and Broadcast (a tab's runs and the views
              subscribed to them)
 view.py      RunView: draws a run into a tab's scene, camera image, plots and status line
+plots.py     LivePlots: the bend and shape charts of a run's PlotHistory (readings in the
+             legends, the bend range from the data, A–E on the shape axis)
 legend.py    the page's words
 
 The workers themselves (processes or Ray actors) are webapp/workers/; the pool that hands

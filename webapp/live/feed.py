@@ -13,6 +13,7 @@ lost(broadcast, text) (webapp/live/view.py's RunView).
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -35,7 +36,10 @@ class RunState:
         self.result: dict | None = None
 
     def add(self, frame: DisplayFrame) -> None:
-        self.history.add(frame.samples, frame.events)
+        samples = frame.samples
+        if frame.phase in self.setup.setup_phases:  # the set-up's flat sheet is no shape of the trial
+            samples = replace(samples, shape=np.full_like(samples.shape, np.nan))
+        self.history.add(samples, frame.events)
         self.events.extend(frame.events)
         if frame.image_jpeg is not None:
             self.image = decode_jpeg(frame.image_jpeg)  # once, for every view showing it

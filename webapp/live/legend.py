@@ -7,7 +7,9 @@ Pick a set-up below and start it with the green button; slow it down to watch th
 
 LEGEND = """**Shapes** are named after the more curved edge and the way it bulges (α runs along x, β along y):
 
-- **D**: β bulges up, the sheet sagging from the grip: every trial starts here.
+- **D**: β bulges up, the sheet sagging from the grip: every trial starts here. (The sheet is
+  laid flat and sags into D while the hand takes it, the set-up before the shapes are counted;
+  held at both sides, A5 sags too little to count as curved and starts flat, in C.)
 - **E**: β bulges down.
 - **C**: flat, neither edge curved: every good transition passes through it.
 - **B**: α bulges down.
@@ -21,6 +23,14 @@ or the sheet turned edge-on) it takes where the dot should be from a model of th
 along the hand's moves, fitted to the dots still seen, so the switch still comes on time.
 *Open loop* switches at fixed times instead; *oracle* feeds the same trigger the simulator's
 true curvature.
+
+**Events** tell each switch of the hand by the seed's name (*t* for one hand, *t1* and *t2*
+for two) and what ended it: the camera, the camera with a hidden dot predicted, the oracle, a
+fixed time (open loop), or nothing (a timeout: the hand stopped waiting).
+**The camera** knows only how the edges it tracks look in its picture (one hand: β alone), so
+the status line gives that ("camera: β looks bent down"), not a shape: in the one-handed hold
+the sheet is in A, and α's arch makes β look bent down in perspective though it is nearly
+straight. The trigger needs no more: the moment β looks straight.
 
 **Outcomes**
 - *success*: the sheet ends in A and stays there, no crease, no slip.

@@ -1,8 +1,11 @@
 """The live page's widgets in one tab, and the run they ask for.
 
-`LivePage(client)` lays the page out (the trial's parameters, playback, what-ifs, watching,
-events, legend; the camera image and the plots on the right) and holds the handles;
-`request(preset)` turns the widgets' values into a validated start (a bad value is refused
+`LivePage(client)` lays the page out for a 1280×720 projector (playback first, so Run is on
+screen, then the trial's parameters and the events, the what-ifs, watching and the legend
+folded; the colour bar, the plots and the camera image on the right) and holds the handles;
+`show_preset(name)` sets the Trial controls to a what-if's trial (its note says what else it
+changes), and a note under the Paper says before Run when the operation cannot succeed on
+it; `request()` turns the widgets' values into a validated start (a bad value is refused
 here, before any worker is asked).
 """
 
@@ -13,36 +16,23 @@ from dataclasses import asdict
 import viser
 from pydantic import ValidationError
 
+from paperviz.sim.limits import known_failure
 from paperviz.sim.what_if import WHAT_IFS, what_if
 from paperviz.errors import PaperVizError
 from paperviz.sim.options import field_errors
-from paperviz.view.plots import BEND_RANGE_RAD, PlotHistory
 from webapp.live.channel import StartRequest
 from webapp.live.legend import INTRO, LEGEND
+from webapp.live.plots import LivePlots
 from webapp.ui.options import OptionWidgets
-from webapp.ui.page import StatusLine, blank_image, dock, look_from, open_page
+from webapp.ui.colour_bar import add_colour_bar
+from webapp.ui.page import StatusLine, add_reset_view, blank_image, dock, look_from, open_page
 
 READY = "Choose a set-up, then start it with the green button."
 OCCLUSION = {"two-handed": (1.3, 0.3), "one-handed": (1.25, 0.2)}  # a finger hides a dot around the switch
 TRIAL_FIELDS = ("scenario", "paper", "orientation", "stiffness_factor", "trigger", "noise_sigma")
-BEND_SERIES = (
-    {"label": "t (s)"},
-    {"label": "α camera", "stroke": "#1f77b4", "width": 2},
-    {"label": "β camera", "stroke": "#d62728", "width": 2},
-    {"label": "α true", "stroke": "#1f77b4", "width": 1, "dash": [4, 4]},
-    {"label": "β true", "stroke": "#d62728", "width": 1, "dash": [4, 4]},
-    {"label": "straight +", "stroke": "#888888", "width": 1, "dash": [2, 3]},
-    {"label": "straight −", "stroke": "#888888", "width": 1, "dash": [2, 3]},
-    {"label": "trigger fired", "stroke": "#f5a623", "width": 0, "points": {"show": True, "size": 7, "fill": "#f5a623"}},
-    {"label": "hand switched", "stroke": "#111111", "width": 0,
-     "points": {"show": True, "size": 13, "fill": "#2ca02c", "width": 2}},
-    {"label": "edge not seen", "stroke": "#e41a1c", "width": 0, "points": {"show": True, "size": 4, "fill": "#e41a1c"}},
-)
-BEND_SCALES = {"x": {"time": False}, "y": {"range": list(BEND_RANGE_RAD), "auto": False}}
-SHAPE_SERIES = ({"label": "t (s)"}, *({"label": k, "stroke": c, "width": 0, "points": {"show": True, "size": 5, "fill": c}}
-                                      for k, c in (("A", "#2ca02c"), ("B", "#9467bd"), ("C", "#7f7f7f"),
-                                                   ("D", "#ff7f0e"), ("E", "#8c564b"))))
-SHAPE_SCALES = {"x": {"time": False}, "y": {"range": [0.5, 5.5], "auto": False}}
+# At 1280×720 the 3D view keeps 1280 − 270 − 290 = 720 px between the two panels.
+CONTROLS_WIDTH = 270  # the left panel (the trial and playback controls), px
+PANEL_WIDTH = 290  # the right panel (the colour bar, the plots, the camera image), px
 
 
 class Refused(Exception):
@@ -56,18 +46,26 @@ class LivePage:
         gui = client.gui
         open_page(gui, INTRO)
         self.status = StatusLine(gui, READY)
-        with gui.add_folder("Trial"):
-            self.trial = OptionWidgets(gui, TRIAL_FIELDS, initial={"scenario": "one-handed"})
-            self.occlude = gui.add_checkbox("A finger hides a dot", False,
-                                            hint="a fingertip covers one printed dot around the switch")
-            self.seed = self.trial.add(gui, "seed")
         with gui.add_folder("Playback"):
             self.speed = gui.add_slider("Speed ×", 0.05, 1.0, 0.05, 0.5, hint="slow motion; 1× is real time")
             self.run_button = gui.add_button("Run", color="green", icon=viser.Icon.PLAYER_PLAY)
             self.pause_button = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE, disabled=True)
             self.step_button = gui.add_button("Step one frame", icon=viser.Icon.PLAYER_TRACK_NEXT, disabled=True)
             self.reset_button = gui.add_button("Reset", icon=viser.Icon.REFRESH)
-        with gui.add_folder("What if…"):
+            self.reset_view_button = add_reset_view(gui)
+        with gui.add_folder("Trial"):
+            self.preset_note = gui.add_markdown("", visible=False)
+            self.trial = OptionWidgets(gui, TRIAL_FIELDS[:2], initial={"scenario": "one-handed"})
+            self.paper_note = gui.add_markdown("", visible=False)
+            for name in TRIAL_FIELDS[2:]:
+                self.trial.add(gui, name)
+            self.occlude = gui.add_checkbox("A finger hides a dot", False,
+                                            hint="a fingertip covers one printed dot around the switch")
+            self.seed = self.trial.add(gui, "seed")
+        self.preset: str | None = None  # the what-if the controls show (Run repeats it)
+        for handle in (*self.trial.handles.values(), self.occlude):
+            handle.on_update(self._changed_by_hand)
+        with gui.add_folder("What if…", expand_by_default=False):
             gui.add_markdown("Each preset changes one thing and shows a failure the paper describes.")
             self.what_if_buttons = {w.name: gui.add_button(w.title, hint=w.explains) for w in WHAT_IFS}
         with gui.add_folder("Watch another tab", expand_by_default=False):
@@ -79,20 +77,47 @@ class LivePage:
         with gui.add_folder("Legend", expand_by_default=False):
             gui.add_markdown(LEGEND)
         panel = gui.add_panel()
-        with panel.add_tab("Camera and curvature", viser.Icon.CAMERA):
+        with panel.add_tab("Plots and camera", viser.Icon.CHART_LINE):
+            self.colour_bar = add_colour_bar(gui)
+            self.plots = LivePlots(gui)
             self.image_note = gui.add_markdown("**The camera's view** (what vision sees, 500 fps)")
             self.image = gui.add_image(blank_image(), label=None, format="jpeg")
-            empty = PlotHistory(0.0)
-            self.bend_plot = gui.add_uplot(data=empty.bend_series(), series=BEND_SERIES, scales=BEND_SCALES,
-                                           title="Edge bend (rad) over time (s)", aspect=1.5)
-            self.shape_plot = gui.add_uplot(data=empty.shape_series(), series=SHAPE_SERIES, scales=SHAPE_SCALES,
-                                            title="Shape over time: A (top) … E (bottom)", aspect=2.4)
-        dock(gui, panel, 400)
+        dock(gui, panel, PANEL_WIDTH, CONTROLS_WIDTH)
         look_from(client, (0.26, -0.36, 0.2), (0.0, -0.02, -0.06))
 
-    def request(self, preset: str | None = None) -> StartRequest:
-        """The run the widgets ask for (a what-if preset sets its own trial); Refused, saying
-        why, when a value is not one a trial takes."""
+    def show_preset(self, name: str) -> None:
+        """Set the Trial controls to what what-if `name` runs and say what else it changes (its
+        program); Run repeats it until a control is changed by hand."""
+        w = what_if(name)
+        config = w.trial_config()
+        for field in TRIAL_FIELDS:
+            self.trial.set(field, getattr(config, field))
+        self.occlude.value = config.occlusion is not None
+        self.preset = name
+        self.preset_note.content = (f"**What if: {w.title}.** The controls show its trial. {w.explains} "
+                                    "Run repeats it; change a control to leave it.")
+        self.preset_note.visible = True
+        self._note_paper()
+
+    def _changed_by_hand(self, event) -> None:
+        """A person changed a Trial control (the page's own sets come with no client): the
+        controls no longer show the what-if, so Run runs what they show."""
+        if event.client is None:
+            return
+        self.preset = None
+        self.preset_note.visible = False
+        self._note_paper()
+
+    def _note_paper(self) -> None:
+        """Say before Run when this operation cannot succeed on this paper, and why."""
+        why = known_failure(self.trial.value("scenario"), self.trial.value("paper"))
+        self.paper_note.content = f"⚠ {why}" if why else ""
+        self.paper_note.visible = why is not None
+
+    def request(self) -> StartRequest:
+        """The run the controls show (a what-if's, program and all, while they show one);
+        Refused, saying why, when a value is not one a trial takes."""
+        preset = self.preset
         try:
             if preset is not None:
                 config = what_if(preset).trial_config(seed=int(self.seed.value))
@@ -108,7 +133,5 @@ class LivePage:
         return StartRequest(asdict(config), preset, float(self.speed.value), label)
 
     def reset_plots(self) -> None:
-        empty = PlotHistory(0.0)
-        self.bend_plot.data = empty.bend_series()
-        self.shape_plot.data = empty.shape_series()
+        self.plots.clear()
         self.events_md.content = "—"

@@ -18,6 +18,7 @@ from typing import Any, Callable
 import viser
 
 from paperviz.view.display import DisplayFrame, SceneSetup
+from paperviz.view.preview import preview
 from webapp.live.channel import State, WorkerChannel
 from webapp.live.feed import Broadcast, RunState
 from webapp.live.legend import AT_CAP
@@ -54,6 +55,7 @@ class LiveSession:
         self.channel = WorkerChannel(simulations, f"tab {self.id}", self)
         self.guard = Guard(self.status.say, log, f"live: tab {self.id}")
         self._wire()
+        self.guard(self.show_setup)
 
     def _wire(self) -> None:
         p, on = self.page, self.guard.on
@@ -61,6 +63,7 @@ class LiveSession:
         p.pause_button.on_click(on(self.toggle_pause))
         p.step_button.on_click(on(self.step))
         p.reset_button.on_click(on(self.reset))
+        p.reset_view_button.on_click(on(lambda: self.view.scene.frame(self.client, again=True)))
         p.watch_button.on_click(on(self.watch))
         p.speed.on_update(on(self._send_speed))
         for name, button in p.what_if_buttons.items():
@@ -89,9 +92,11 @@ class LiveSession:
     # -- the buttons
 
     def start(self, preset: str | None = None) -> None:
-        """Run: a new trial with the widgets' values (or a what-if preset)."""
+        """Run: a new trial with the widgets' values (a what-if preset sets them first)."""
+        if preset is not None:
+            self.page.show_preset(preset)
         try:
-            request = self.page.request(preset)
+            request = self.page.request()
         except Refused as err:
             self.status.say(f"**The simulation refused:** {err}")
             return
@@ -138,11 +143,15 @@ class LiveSession:
         self.stop_watching()
         self.channel.stop()
         self.broadcast.clear()
-        self.view.clear()
+        self.show_setup()  # the scene back to the set-up the controls show
         self.page.reset_plots()
         self.page.pause_button.disabled = self.page.step_button.disabled = True
         self.status.say(READY)
         self._changed()
+
+    def show_setup(self) -> None:
+        """Draw the set-up of the trial the controls show (the sheet, hand and camera), framed."""
+        self.view.show_setup(*preview(self.page.trial.options().to_config()))
 
     def watch(self) -> None:
         target = self._find(self.page.watch_choice.value)

@@ -11,16 +11,17 @@ import threading
 import time
 from typing import Callable
 
-from paperviz.view.display import DisplayFrame
+from paperviz.view.display import DisplayFrame, SceneSetup
+from paperviz.view.story import camera_sees, events_text
 from webapp.live.feed import Broadcast, RunState
 from webapp.live.page import LivePage
 from webapp.ui.scene import SceneView
 
 # A chart is resent whole on every update (uPlot): at most 5 times a second, 300 points each
-# (≈ 36 KB), the status line with it. The scene and the camera image go with every frame.
+# (≈ 36 KB), its legend's readings and the status line with it. The scene and the camera image
+# go with every frame.
 PLOT_EVERY_S = 0.2
 PLOT_POINTS = 300
-EVENTS_SHOWN = 8
 
 
 class RunView:
@@ -43,9 +44,16 @@ class RunView:
         """Lay out a run's scene and draw what it has shown so far."""
         with self._drawing:
             self.scene.build(run.setup, run.last)
+            self.scene.frame(self.client)  # only when the operation or paper changed
             self._next_plot = 0.0
             if run.last is not None:
                 self.draw(run, run.last)
+
+    def show_setup(self, setup: SceneSetup, first: DisplayFrame) -> None:
+        """Draw a trial's set-up before it runs (paperviz.view.preview), framed."""
+        with self._drawing:
+            self.scene.build(setup, first)
+            self.scene.frame(self.client)
 
     def clear(self) -> None:
         with self._drawing:
@@ -62,12 +70,12 @@ class RunView:
             now = time.monotonic()
             if now >= self._next_plot:
                 self._next_plot = now + PLOT_EVERY_S
-                p.bend_plot.data = run.history.bend_series(PLOT_POINTS)
-                p.shape_plot.data = run.history.shape_series(PLOT_POINTS)
+                p.plots.draw(run.history, PLOT_POINTS)
                 events = events_text(run.events)
                 if events != p.events_md.content:
                     p.events_md.content = events
-                seen = f" (camera: {f.seen_shape})" if f.seen_shape else ""
+                sees = camera_sees(f.seen_shape, tuple(dict.fromkeys(f.marker_edge)))
+                seen = f" · camera: {sees}" if sees else ""
                 who = "" if self.watching_id is None else f"watching tab {self.watching_id} · "
                 p.status.content = (f"{who}**{run.label}** · t = {f.time_s:.3f} s · phase **{f.phase}** · "
                                     f"shape **{f.shape}**{seen} · {len(run.history)} samples")
@@ -77,8 +85,7 @@ class RunView:
             return
         r, p = run.result, self.page
         with self._drawing, self.client.atomic():
-            p.bend_plot.data = run.history.bend_series(PLOT_POINTS)
-            p.shape_plot.data = run.history.shape_series(PLOT_POINTS)
+            p.plots.draw(run.history, PLOT_POINTS)
             p.events_md.content = events_text(run.events)
             seq = " → ".join(r["shape_sequence"])
             shape = run.last.shape if run.last is not None else "?"
@@ -90,10 +97,3 @@ class RunView:
 
     def lost(self, broadcast: Broadcast, text: str) -> None:
         self.on_lost(broadcast, text)
-
-
-def events_text(events: list[dict]) -> str:
-    shown = [e for e in events if e["kind"] != "shape"][-EVENTS_SHOWN:]
-    if not shown:
-        return "—"
-    return "\n".join(f"- `{e['time_s']:.3f} s` {e['message']}" for e in shown)

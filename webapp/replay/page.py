@@ -14,7 +14,8 @@ and shows the simulation with the fitted parameters as B.
 
 Here: the page's parts put together, what is open (A, B, the alignment), and the drawing
 loop. Its parts: recordings.py (the list, a session opened as a side), playback.py (the
-clock and the alignment), simulated.py (B as a simulation, fitted or not), plots.py.
+clock and the alignment), simulated.py (B as a simulation, fitted or not, run once per
+parameters: reuse.py), framing.py (the 3D view on both sheets), plots.py.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ from paperviz.log.errors import LogError
 from paperviz.replay.align import Alignment
 from paperviz.replay.export import comparison_png
 from paperviz.replay.player import Player
+from paperviz.view.story import camera_sees
+from webapp.replay.framing import Framed, frame_sides, view_size
 from webapp.replay.playback import AlignmentPanel, PlayerPanel
 from webapp.replay.plots import ComparisonPlots
 from webapp.replay.recordings import FITTED, SIMULATION, RecordingsPanel, Side, open_side
@@ -48,6 +51,7 @@ log = logging.getLogger("paperviz.replay")
 TICK_S = 1 / 30
 PLOT_EVERY_S = 0.2
 SIDE_M = 0.3  # how far A and B stand from the middle of the 3D view (m)
+A_AT, B_AT = (-SIDE_M, 0.0, 0.0), (SIDE_M, 0.0, 0.0)
 PANEL_WIDTH = 420  # the side panel with the camera frames and the plots, px
 INTRO = """### paperviz · replay
 Play a recorded trial — simulated, or a robot's — beside a simulation with the same parameters
@@ -71,8 +75,10 @@ class ReplayPage:
         # (a fit's B arrives on its own thread) is drawn by the next tick, never skipped.
         self._revision = 0
         self._drawn: tuple[float, int] | None = None
+        self._plotted: tuple[float, int] | None = None  # what the plots last showed, the same way
         self._next_plot = 0.0
         self._image_time = {"a": None, "b": None}
+        self._framed_size: tuple[int, int] | None = None  # the 3D view's size (px) the camera was framed for
         self._build()
         self._apply_state(state)
         self._thread = threading.Thread(target=self._loop, daemon=True, name="paperviz-replay")
@@ -96,6 +102,8 @@ class ReplayPage:
         self.alignment_panel = AlignmentPanel(gui)
         self.link = gui.add_markdown("")
         self.export_button = gui.add_button("Export PNG", icon=viser.Icon.PHOTO, hint="both frames and the plot")
+        self.frame_button = gui.add_button("Frame both sheets", icon=viser.Icon.FOCUS_CENTERED,
+                                           hint="the 3D view back on A and B, titles at the top")
         panel = gui.add_panel()
         with panel.add_tab("A and B", viser.Icon.CAMERA):
             self.a_status = gui.add_markdown("**A** —")
@@ -114,9 +122,10 @@ class ReplayPage:
         self.alignment_panel.align_choice.on_update(on(self._realign))
         self.alignment_panel.offset.on_update(on(self._realign))
         self.export_button.on_click(on(self.export))
-        self.scene_a = SceneView(self.client.scene, "/a", (-SIDE_M, 0.0, 0.0), title="A: ", camera_scale=0.08)
-        self.scene_b = SceneView(self.client.scene, "/b", (SIDE_M, 0.0, 0.0), title="B: ", floor=False,
-                                 camera_scale=0.08)
+        self.frame_button.on_click(on(self.frame))
+        self.client.camera.on_update(on(self._resized))
+        self.scene_a = SceneView(self.client.scene, "/a", A_AT, title="A: ", camera_scale=0.08)
+        self.scene_b = SceneView(self.client.scene, "/b", B_AT, title="B: ", floor=False, camera_scale=0.08)
         look_from(self.client, (0.0, -0.8, 0.5), (0.0, 0.0, -0.05))
         self.recordings.refresh()
 
@@ -176,6 +185,8 @@ class ReplayPage:
             self.simulated.simulate_fitted(align=align, offset=offset, t=t)
         else:
             self.alignment_panel.set_choices(side_a.recording, None)
+        if self.b is None:
+            self.frame()  # A alone (with B, set_b framed both)
         if t is not None:
             self.player.seek(t)
         self.changed()
@@ -194,8 +205,7 @@ class ReplayPage:
             view.build(side.scene.setup)
         else:
             view.clear()
-            view.note(f"{view.title}{side.recording.label}: no 3D sheet in this recording "
-                      "(a robot's bag holds its joints and camera frames)")
+            view.note(f"{view.title}no 3D sheet (robot)")
 
     def set_b(self, side_b: Side, align: str = "start", offset: float = 0.0) -> None:
         """Show side_b as B, aligned to A at `align` (if both have it) plus offset (s)."""
@@ -206,6 +216,24 @@ class ReplayPage:
         self.alignment_panel.set_choices(self.a.recording, side_b.recording, align)
         self.alignment_panel.set_offset(offset)
         self._realign()
+        self.frame()
+
+    def frame(self) -> None:
+        """The 3D view on what is open: both sheets whole, their titles at the top (framing.py)."""
+        with self._lock:
+            a, b = self.a, self.b
+        if a is None:
+            return
+        sides = [Framed(self.scene_a, A_AT, a.scene.bounds if a.scene is not None else None)]
+        if b is not None:
+            sides.append(Framed(self.scene_b, B_AT, b.scene.bounds if b.scene is not None else None))
+        self._framed_size = view_size(self.client)
+        frame_sides(self.client, sides)
+
+    def _resized(self) -> None:
+        """The browser said a new size of the 3D view: frame what is open for it."""
+        if view_size(self.client) != self._framed_size:
+            self.frame()
 
 
     def _realign(self) -> None:
@@ -249,22 +277,27 @@ class ReplayPage:
             return
         t = player.time_s()
         now = time.monotonic()
-        fresh = self._drawn != (t, revision)
-        if not fresh and now < self._next_plot:
-            return
         play_button = self.playback.play_button
         if not player.playing and play_button.label != "Play":
             play_button.label = "Play"  # it stopped at the end
+        fresh = self._drawn != (t, revision)
+        # Plots at most every PLOT_EVERY_S, and once for what stands still: a paused page sends
+        # nothing (8 idle pages redrawing theirs 5 times a second took a tenth of a core, ~150 KB/s each).
+        plot = self._plotted != (t, revision) and now >= self._next_plot
+        if not fresh and not plot:
+            return
         with self.client.atomic():
             if fresh:
                 self.playback.show_time(t)
                 self._draw_side("a", a, t, self.scene_a, self.a_image, self.a_status)
                 if b is not None and alignment is not None:
-                    self._draw_side("b", b, alignment.b_time(t), self.scene_b, self.b_image, self.b_status)
+                    t_b = alignment.b_shown(t, b.recording.start_s, b.recording.end_s)
+                    self._draw_side("b", b, t_b, self.scene_b, self.b_image, self.b_status)
                 self.link.content = f"**Link to this view:** `{self.link_to(t)}`"
-            if now >= self._next_plot:
+            if plot:
                 self._next_plot = now + PLOT_EVERY_S
                 self.plots.draw(a.recording, b.recording if b is not None else None, alignment, t)
+                self._plotted = (t, revision)
         self._drawn = (t, revision)
 
     def _draw_side(self, key: str, side: Side, t: float, view: SceneView, image, status) -> None:
@@ -274,15 +307,21 @@ class ReplayPage:
         if shown is not None and shown[1] != self._image_time[key]:
             image.image = shown[0]
             self._image_time[key] = shown[1]
-        if side.scene is not None:
-            frame = side.scene.at(t)
-            if frame is not None:
-                view.show(frame)
+        frame = side.scene.at(t) if side.scene is not None else None
+        if frame is not None:
+            view.show(frame)
         before = [m for m in rec.marks if m.time_s <= t and m.kind in ("switch", "crease", "slip")]
         last = f" · last: {before[-1].label} at {before[-1].time_s:.3f} s" if before else ""
         shape = true or seen or "—"
         status.content = (f"**{key.upper()}** {rec.label} · t = {t:.3f} s · phase **{phase or '—'}** · "
-                          f"shape **{shape}**" + (f" (camera: {seen})" if seen and seen != true else "") + last)
+                          f"shape **{shape}**" + (f" (camera: {self._camera_words(seen, frame)})"
+                                                  if seen and true and seen != true else "") + last)
+
+    @staticmethod
+    def _camera_words(seen: str, frame) -> str:
+        """What the camera can know (the edges it tracks, in words), not a shape letter it cannot."""
+        edges = tuple(dict.fromkeys(frame.marker_edge)) if frame is not None else ()
+        return camera_sees(seen, edges) or seen
 
     def link_to(self, t: float) -> str:
         q = {"a": self.a.session_id if self.a else None}

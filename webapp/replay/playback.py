@@ -1,7 +1,7 @@
 """The replay page's clock and alignment: the "Player" folder (the timeline with a mark at every
 event, play and pause, frame steps, speed, a loop range, A's trigger) driving one Player
 (paperviz.replay.player), and the "Alignment" folder (where B is aligned to A, a fine
-offset, the time between the two triggers)."""
+offset, the two triggers' times and the gap the alignment leaves between them)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Callable
 import numpy as np
 import viser
 
-from paperviz.replay.align import STRAIGHT_REASONS, Alignment, anchors
+from paperviz.replay.align import STRAIGHT_REASONS, Alignment, anchors, trigger_sentence
 from paperviz.replay.align import align as align_at
 from paperviz.replay.player import Player, Span
 from paperviz.replay.recording import Recording
@@ -128,7 +128,7 @@ class PlayerPanel:
 
 class AlignmentPanel:
     """The "Alignment" folder: an anchor both recordings have, the fine offset (s), and the
-    line saying how far apart their triggers are on the shared clock."""
+    line giving both triggers' times and how far apart the alignment puts them."""
 
     def __init__(self, gui: viser.GuiApi) -> None:
         with gui.add_folder("Alignment"):
@@ -153,9 +153,7 @@ class AlignmentPanel:
         """B on A's clock as chosen, and the triggers' gap said."""
         alignment = align_at(a.marks, b.marks, self.align_choice.value, float(self.offset.value), a.start_s, b.start_s)
         if a.trigger_s is not None and b.trigger_s is not None:
-            gap = alignment.a_time(b.trigger_s) - a.trigger_s
-            self.gap.content = (f"B's trigger comes **{abs(gap) * 1e3:.1f} ms {'after' if gap >= 0 else 'before'}** "
-                                f"A's on this clock (A at {a.trigger_s:.3f} s, B at {b.trigger_s:.3f} s).")
+            self.gap.content = trigger_sentence(alignment, a.trigger_s, b.trigger_s)
         else:
             self.gap.content = "One of them has no trigger switch to compare."
         return alignment

@@ -5,15 +5,22 @@ its 3D scene)."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import io
+import json
 import logging
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import viser
 
 from paperviz.errors import PaperVizError
+from paperviz.log.errors import LogError
+from paperviz.log.reader import read_summary
 from paperviz.replay.display import RecordingScene
+from paperviz.replay.naming import parameters_text, stored_text
 from paperviz.replay.recording import Recording
+from webapp.replay.opened import Once
 
 if TYPE_CHECKING:
     from webapp.sessions import Session, SessionStore
@@ -36,8 +43,16 @@ class Side:
 
 
 def open_side(store: "SessionStore", session: "Session") -> Side:
-    """A session opened for replay (a robot's raw bag: the log converted from it)."""
+    """A session opened for replay (a robot's raw bag: the log converted from it); opened once
+    per version of its file (the store's reader of it) and shared by the pages showing it."""
     reader = store.reader(session)
+    return OPENED.get((session.id, id(reader)), lambda: _open_side(reader, session))
+
+
+OPENED: Once[Side] = Once(kept=8)  # the sides last opened (a side holds its reader: ids stay unique)
+
+
+def _open_side(reader, session: "Session") -> Side:
     recording = Recording(reader.path, reader)
     scene = None
     if recording.simulated and recording.summary.has("/sheet/state"):
@@ -49,8 +64,41 @@ def open_side(store: "SessionStore", session: "Session") -> Side:
 
 
 def label(s: "Session") -> str:
-    """A session's name in the dropdowns."""
-    return f"{s.summary.label or s.id} [{s.id[:8]}]"
+    """A session's name in the dropdowns: its label, for a run when it was stored and the
+    parameters it ran with (two runs of one operation are told apart), and its id's start."""
+    return " · ".join(x for x in (s.summary.label or s.id, _stored(s), parameters_text(_config(s))) if x) \
+        + f" [{s.id[:8]}]"
+
+
+def _stored(s: "Session") -> str:
+    """"run 03:14:05" (when it was stored); "" for a sample or an upload (not made here)."""
+    if s.kind != "run":
+        return ""
+    try:
+        return "run " + stored_text(s.path.stat().st_mtime)
+    except OSError:
+        return ""
+
+
+def _config(s: "Session") -> dict | None:
+    """A simulated session's TrialConfig fields (None for a robot's recording)."""
+    if s.summary.source != "simulator":
+        return None
+    try:
+        st = s.path.stat()
+    except OSError:
+        return None
+    return _recorded_config(s.path, st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=1024)
+def _recorded_config(path: Path, size: int, mtime_ns: int) -> dict | None:
+    """The config in a log's metadata, read once per version of the file (its size and time)."""
+    try:
+        value = json.loads(read_summary(path).metadata.get("config") or "null")
+    except (LogError, PaperVizError, OSError, ValueError):
+        return None
+    return value if isinstance(value, dict) else None
 
 
 class RecordingsPanel:
@@ -96,7 +144,9 @@ class RecordingsPanel:
         rows = ["| recording | kind | source |", "|---|---|---|"]
         for s in sessions[:SHOWN]:
             source = (s.summary.source or "?") + (", synthetic" if s.summary.synthetic else "")
-            rows.append(f"| {s.summary.label or s.id} | {s.kind} | {source} |")
+            params = parameters_text(_config(s))
+            rows.append(f"| {s.summary.label or s.id}{f' · {params}' if params else ''} | {_stored(s) or s.kind} "
+                        f"| {source} |")
         more = f"\n\n… and {len(sessions) - SHOWN} more (filter above)" if len(sessions) > SHOWN else ""
         self.listing.content = ("\n".join(rows) + more) if sessions else "No recording matches the filters."
 

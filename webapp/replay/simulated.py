@@ -1,7 +1,8 @@
 """B as a simulation: the "Simulation for B" folder (A's parameters, adjustable before it runs)
 and the "Fit the simulator to A" folder (a fit job on the server, webapp/fits.py, followed
 without blocking the page; then the simulation with the fitted parameters). Either run goes
-to a simulation worker, is stored as a run, and is shown as B."""
+to a simulation worker and is stored as a run the first time its parameters are asked for
+(reuse.py: the same parameters by the same code are that run again), and is shown as B."""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from paperviz.studies.fit.parameters import DEFAULT_PARAMS, PARAMETERS, parse_pa
 from paperviz.studies.fit.solve import MAX_ITERATIONS, FitResult
 from webapp.fits import FitJob, FitsBusy
 from webapp.replay.recordings import FITTED, SIMULATION, RecordingsPanel, Side, open_side
-from webapp.runs import RunFailed, run_now
+from webapp.replay.reuse import simulated_session
+from webapp.runs import RunFailed
 from webapp.simulations import AtCapacity
 from webapp.ui.options import OptionWidgets
 
@@ -113,16 +115,17 @@ class SimulatedB:
                  "Press **Play** (or space).")
 
     def _run(self, config: dict, who: str, prefix: str = "") -> "Session | None":
-        """A trial of config run to the end on a simulation worker, stored as a run: its
-        session, or None when it could not be had (said on the page, after prefix)."""
+        """The run of config: the one stored when these parameters were simulated by this
+        code before (webapp/replay/reuse.py), else a trial run to the end on a simulation
+        worker and stored; its session, or None when it could not be had (said on the page,
+        after prefix)."""
         page = self.page
         try:
-            result = run_now(page.app.simulations, page.app.runs, config, who=who)
+            session, _ = simulated_session(page.app, config, who)
         except AtCapacity as err:
             return self._say_none(f"{prefix}every simulation slot is busy ({err}); try again in a few seconds.")
         except RunFailed as err:
             return self._say_none(f"{prefix}the simulation could not run: {err}")
-        session = page.store.get(result["id"])
         return session if session is not None else self._say_none("The simulation ran but its log cannot be read.")
 
     def _show_as_b(self, session: "Session", kind: str, align: str | None, offset: float) -> None:

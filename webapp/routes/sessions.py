@@ -21,6 +21,15 @@ router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 FORMATS = {"jpeg": "image/jpeg", "png": "image/png"}
 SERIES_TOPICS = tuple(t for t in DECODERS if t != "/camera/image")  # frames: /frame
 SeriesTopic = Literal[SERIES_TOPICS]  # type: ignore[valid-type]  # an enum in the OpenAPI: clients see the choices
+# A time in a recording: MCAP log times are unsigned ns, so ≥ 0; 1e10 s (the year 2286 as a
+# Unix time) still holds a log stamped with wall-clock times. Outside: a 422 naming the parameter.
+MAX_TIME_S = 1e10
+
+
+def log_time(description: str):
+    """A query parameter that is a time (s) in a recording: finite, from 0 to MAX_TIME_S."""
+    return Query(description=f"{description}: seconds of the recording's log time, 0 to {MAX_TIME_S:g}",
+                 ge=0, le=MAX_TIME_S, allow_inf_nan=False)
 
 
 class SessionOutcome(BaseModel):
@@ -106,7 +115,7 @@ async def upload(request: Request, sessions: StoreDep, file: UploadFile = File(.
         status = 413 if err.__class__.__name__ == "UploadTooLarge" else 400
         raise HTTPException(status, str(err))
     except OSError as err:  # the data folder full or read-only: nothing of the file is kept
-        raise HTTPException(507, f"the server could not store the upload: {err.strerror or err}")
+        raise HTTPException(507, f"the server could not store the upload: {err.strerror or 'its disk refused it'}")
     return s.to_dict()
 
 
@@ -125,14 +134,14 @@ def get_log(session_id: str, sessions: StoreDep) -> FileResponse:
 @router.get("/{session_id}/frame", summary="The camera frame nearest a time, as the camera stored it",
             responses={200: {"content": {"image/jpeg": {}, "image/png": {}}}, 404: {"description": "no session or no frames"}})
 def get_frame(session_id: str, sessions: StoreDep,
-              t: Annotated[float, Query(description="time in seconds (of the recording)", allow_inf_nan=False)]) -> Response:
+              t: Annotated[float, log_time("the time")]) -> Response:
     s = _found(sessions, session_id)
     reader = sessions.reader(s)
     try:
         before = reader.at(t, ["/camera/image"]).get("/camera/image")
         after = next(iter(reader.messages("/camera/image", start_s=t)), None)
     except LogError as err:
-        raise HTTPException(422, f"the session's file is damaged here: {err}")
+        raise HTTPException(422, f"the session's file is damaged here: {err.reason}")
     candidates = [m for m in (before, after) if m is not None]
     if not candidates:
         raise HTTPException(404, f"session {s.id!r} has no camera frames")
@@ -150,15 +159,16 @@ def get_frame(session_id: str, sessions: StoreDep,
             responses={404: {"description": "no such session"}, 422: {"description": "a bad topic or range"}})
 def get_series(session_id: str, sessions: StoreDep,
                topic: Annotated[SeriesTopic, Query(description="one of " + ", ".join(SERIES_TOPICS))],
-               start: Annotated[float | None, Query(allow_inf_nan=False)] = None,
-               end: Annotated[float | None, Query(allow_inf_nan=False)] = None) -> JSONResponse:
+               start: Annotated[float | None, log_time("from this time (default: the first message)")] = None,
+               end: Annotated[float | None, log_time("up to this time, excluded (default: past the last)")] = None
+               ) -> JSONResponse:
     if start is not None and end is not None and end < start:
         raise HTTPException(422, "end must not be before start")
     s = _found(sessions, session_id)
     try:
         data = series(sessions.reader(s), topic, start, end)
     except LogError as err:
-        raise HTTPException(422, f"the session's file cannot be read there: {err}")
+        raise HTTPException(422, f"the session's file cannot be read there: {err.reason}")
     return JSONResponse(_json_safe(data))
 
 

@@ -32,7 +32,8 @@ class Widget:
 
 
 WIDGETS: dict[str, Widget] = {
-    "scenario": Widget("Operation", "two hands: D→C→B→C→A (t1, t2); one hand: D→C→E→A (t)"),
+    "scenario": Widget("Operation", "two hands: D→C→B→C→A (t1, t2); one hand: D→E→C→A (t; the seed's "
+                                    "D→C→E→A, its C too brief to count here)"),
     "paper": Widget("Paper"),
     "orientation": Widget("Gripped edge", "which edge lies along x (α); usual: short for two hands, long for one",
                           none_label="usual"),

@@ -4,6 +4,7 @@ guard round GUI callbacks, the two docked panels, the camera image and empty plo
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any, Callable
 
 import cv2
@@ -13,6 +14,9 @@ import viser
 MAIN_WIDTH = 340  # the left panel (the page's controls), px
 BLANK_SHAPE = (300, 400, 3)  # the camera image before a trial shows one: (h, w, 3) uint8
 BLANK_GREY = 40
+FRAME_MARGIN = 0.15  # of the view's half-width, on each side of what frame_view frames
+DEFAULT_FOV_RAD = 0.87  # viser's, before the browser reports its own
+DEFAULT_ASPECT = 1.6
 
 
 def open_page(gui: viser.GuiApi, intro: str) -> None:
@@ -21,13 +25,13 @@ def open_page(gui: viser.GuiApi, intro: str) -> None:
     gui.add_markdown(intro)
 
 
-def dock(gui: viser.GuiApi, panel: viser.GuiPanelHandle, width: int) -> None:
+def dock(gui: viser.GuiApi, panel: viser.GuiPanelHandle, width: int, main_width: int = MAIN_WIDTH) -> None:
     """The page's side panel (camera images, plots) on the right at `width` px, its controls
-    on the left."""
+    on the left at `main_width` px; the 3D view has what is left between them."""
     panel.dock_right()
     panel.set_width(width)
     gui.main_panel.dock_left()
-    gui.main_panel.set_width(MAIN_WIDTH)
+    gui.main_panel.set_width(main_width)
 
 
 def look_from(client: viser.ClientHandle, position: tuple[float, float, float],
@@ -35,6 +39,36 @@ def look_from(client: viser.ClientHandle, position: tuple[float, float, float],
     """Where the 3D view's camera starts (m, world frame)."""
     client.camera.position = position
     client.camera.look_at = look_at
+
+
+def frame_view(client: viser.ClientHandle, low: tuple[float, float, float], high: tuple[float, float, float],
+               view: tuple[float, float, float], margin: float = FRAME_MARGIN) -> tuple[float, float, float]:
+    """Point the 3D view at the box low–high (m, world frame) from direction `view`, as close
+    as keeps every corner of it inside the view's field (its fov and the canvas's aspect),
+    with `margin` of the half-width to spare on each side; gives the camera position set."""
+    centre = (np.asarray(low, dtype=float) + np.asarray(high, dtype=float)) / 2
+    half = (np.asarray(high, dtype=float) - np.asarray(low, dtype=float)) / 2
+    back = np.asarray(view, dtype=float) / np.linalg.norm(view)
+    right = np.cross(-back, (0.0, 0.0, 1.0))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -back)
+    try:
+        fov, aspect = float(client.camera.fov), float(client.camera.aspect)
+    except (AssertionError, ZeroDivisionError):  # the browser has not said its canvas yet
+        fov, aspect = DEFAULT_FOV_RAD, DEFAULT_ASPECT
+    ty = math.tan(fov / 2) / (1.0 + margin)
+    tx = ty * aspect
+    corners = half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    # A corner r from the centre sits at depth d − r·back; it is inside when |r·right| ≤ tx·depth.
+    distance = float(np.max(np.maximum(np.abs(corners @ right) / tx, np.abs(corners @ up) / ty) + corners @ back))
+    position = tuple((centre + distance * back).tolist())
+    look_from(client, position, tuple(centre.tolist()))
+    return position
+
+
+def add_reset_view(gui: viser.GuiApi) -> viser.GuiButtonHandle:
+    """A "Reset view" button (its page wires it to SceneView.frame(client, again=True))."""
+    return gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED, hint="point the 3D view at the sheet again")
 
 
 class StatusLine:

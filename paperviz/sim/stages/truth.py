@@ -60,7 +60,8 @@ class TruthStage:
     lead_s, s), camera frames every frame_every physics steps at fps.
 
     observe(t, q) after every step: the edge curvatures and shape (A–E) of the sheet at q,
-    added to shapes. At a camera frame, feed(t, q) gives the watched edges their true bend;
+    added to shapes once the program's set-up is over (the flat sheet sagging into its start
+    shape while the hand takes it is not a shape of the trial). At a camera frame, feed(t, q) gives the watched edges their true bend;
     begin(t, runner) when a phase begins watches it if it ends on a straight edge;
     left(name, runner, state, hand) when the program leaves a phase still watched goes on from
     there as if the phase's move had gone on. truth_s and ideal_s: each straight phase's
@@ -75,16 +76,20 @@ class TruthStage:
         self.truth_s: dict[str, float | None] = {}
         self.ideal_s: dict[str, float | None] = {}
         self.watching: dict[str, Watch] = {}
+        self._counting = True  # past the set-up phases
 
     def observe(self, t: float, q: np.ndarray) -> tuple[EdgeCurvatures, str]:
         c = edge_curvatures(self.model, q)
         shape = classify_bends(c.alpha_bend, c.beta_bend)
-        self.shapes.add(t, shape)
+        if self._counting:
+            self.shapes.add(t, shape)
         return c, shape
 
     def begin(self, t: float, runner: ProgramRunner) -> None:
-        """runner's current phase begins at t: watch its edge for the moment it really goes straight."""
+        """runner's current phase begins at t: the sheet's shapes count unless it is set-up;
+        watch its edge for the moment it really goes straight."""
         phase = runner.phase
+        self._counting = phase is None or not phase.setup
         if phase is None or phase.exit.kind != "straight" or phase.name in self.truth_s:
             return
         self.truth_s[phase.name] = self.ideal_s[phase.name] = None

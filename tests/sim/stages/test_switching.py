@@ -26,7 +26,8 @@ def test_the_phase_switches_at_the_trigger_on_its_edge(assembled):
     assert runner.phase.name == "hold" and switching.trigger_times == {"bend": 0.07}
     (event,) = parts.events
     assert event.kind == "switch" and event.time_s == 0.07
-    assert event.detail == {"phase": "bend", "reason": "trigger", "edge": "beta", "trigger": "t", "next": "hold"}
+    assert event.detail == {"phase": "bend", "reason": "trigger", "edge": "beta", "trigger": "t", "source": "camera",
+                            "elapsed_s": 0.07, "next": "hold"}
 
 
 def test_without_a_trigger_the_phase_ends_on_its_timeout(assembled):
@@ -101,11 +102,37 @@ class _Event:
     bend: float = 0.01
 
 
-@pytest.mark.parametrize("predicted, source", [(False, "vision"), (True, "predictive")])
+@pytest.mark.parametrize("predicted, source", [(False, "camera"), (True, "predicted dot")])
 def test_the_camera_trigger_reports_its_edge_and_whether_a_hidden_dot_was_predicted(predicted, source):
-    events = []
-    assert VisionTrigger(events).straight_edges(0.1, _Fired(predicted), None) == {"beta"}
-    (event,) = events
-    assert event.kind == "trigger" and event.detail == {"edge": "beta", "reason": "straight", "bend": 0.01,
-                                                        "source": source}
-    assert VisionTrigger([]).straight_edges(0.1, None, None) == set()  # no frame seen: nothing fired
+    assert VisionTrigger().straight_edges(0.1, _Fired(predicted), None) == {
+        "beta": {"reason": "straight", "bend": 0.01, "source": source}}
+    assert VisionTrigger().straight_edges(0.1, None, None) == {}  # no frame seen: nothing fired
+
+
+def test_only_the_firing_that_ends_the_phase_is_told_and_its_switch_names_it(assembled):
+    """A firing on the edge the phase waits for is told (a "trigger" event) with the switch
+    it causes, which names its source; one on another edge, or once nothing waits, is not."""
+    parts, switching, runner = _switching(assembled)
+    fired = {"alpha": {"reason": "straight", "bend": 0.01, "source": "camera"}}
+    switching.trigger = _Firing(fired)
+    assert switching.straight_edges(0.06, None, None) == {"alpha"}
+    assert switching.update(0.06, runner.phase, {"alpha"}, None) is None and parts.events == []
+    fired["beta"] = {"reason": "lead", "bend": 0.2, "source": "predicted dot"}
+    straight = switching.straight_edges(0.08, None, None)
+    switching.update(0.08, runner.phase, straight, None)
+    trigger, switch = parts.events
+    assert trigger.kind == "trigger" and trigger.detail["edge"] == "beta" and trigger.detail["trigger"] == "t"
+    assert switch.kind == "switch" and switch.detail["source"] == "predicted dot"
+    assert "hidden dot predicted" in trigger.message and switch.message.endswith("(trigger t)")
+    switching.straight_edges(0.1, None, None)  # the hold waits for no edge
+    assert len(parts.events) == 2
+
+
+@dataclass
+class _Firing:
+    """A trigger that fires on the given edges at every frame."""
+
+    fired: dict
+
+    def straight_edges(self, t, vision, q):
+        return dict(self.fired)
