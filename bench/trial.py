@@ -7,7 +7,9 @@
 Each trial runs `--repeats` times (default 3), the scenarios taking turns, and reports the
 median real-time factor: other work on the machine slows single runs by tens of percent.
 `rtf_vision_lines_*`: the same vision trials with the converging physics (the line solver and
-the air's pressure, docs/physics.md "Stretching"), not yet the default.
+the air's pressure, docs/physics.md "Stretching"), not yet the default; `rtf_vision_cg_*` with
+every distance solved together, the air's pressure, the yield rule and (one hand) pads of a
+width (docs/physics.md "Every distance at once").
 """
 
 from __future__ import annotations
@@ -45,6 +47,9 @@ def main() -> None:
             # The converging physics (docs/physics.md "Stretching"), not yet the default.
             r = run_trial(TrialConfig(scenario, "vision", "A4", sheet_solver="lines", air="pressure"))  # type: ignore[arg-type]
             runs.setdefault(f"{scenario}/vision/lines", []).append(r.rtf)
+            r = run_trial(TrialConfig(scenario, "vision", "A4", sheet_solver="cg", air="pressure",  # type: ignore[arg-type]
+                                      crease_rule="yield", fingers="pads"))
+            runs.setdefault(f"{scenario}/vision/cg", []).append(r.rtf)
     rtf = {k: round(statistics.median(v), 3) for k, v in runs.items()}
     out = {
         "rtf_vision": rtf["one-handed/vision"],
@@ -52,6 +57,8 @@ def main() -> None:
         "rtf_vision_one_handed": rtf["one-handed/vision"],
         "rtf_vision_lines_one_handed": rtf["one-handed/vision/lines"],
         "rtf_vision_lines_two_handed": rtf["two-handed/vision/lines"],
+        "rtf_vision_cg_one_handed": rtf["one-handed/vision/cg"],
+        "rtf_vision_cg_two_handed": rtf["two-handed/vision/cg"],
         "target_rtf": TARGET_RTF,
         "rtf": rtf,
         "repeats": max(1, args.repeats),

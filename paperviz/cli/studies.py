@@ -26,6 +26,9 @@ def experiment(
     sheet_solver: str = SHEET_SOLVER_OPTION,
     crease_rule: str = CREASE_RULE_OPTION,
     fingers: str = FINGERS_OPTION,
+    refine_unresolved: bool = typer.Option(False, "--refine-unresolved", help="Run a trial whose fold the grid "
+                                           "cannot resolve (crease verdict unresolved) again at half the spacing "
+                                           "and twice the substeps, and count that run (docs/experiment.md)."),
     as_json: bool = JSON_OPTION,
     plot_path: Optional[str] = typer.Option(None, "--plot", metavar="PATH", help="Write a bar chart here (.png, "
                                             ".pdf, .svg, …: a format matplotlib writes) in a folder that exists."),
@@ -50,13 +53,15 @@ def experiment(
     console = stdout_console()
     with trials_executor(cluster, workers, console, as_json) as pool:
         if as_json:
-            outcomes = run_experiment(trials, seed_n, operations=ops, executor=pool, physics=physics)
+            outcomes = run_experiment(trials, seed_n, operations=ops, executor=pool, physics=physics,
+                                      refine_unresolved=refine_unresolved)
         else:
             with Progress(console=console) as bar:
                 task = bar.add_task("trials", total=len(MODES) * len(ops) * trials)
                 outcomes = run_experiment(trials, seed_n, operations=ops, executor=pool, physics=physics,
+                                          refine_unresolved=refine_unresolved,
                                           progress=lambda done, total: bar.update(task, completed=done))
-    summary = {**summarise(outcomes), "physics": physics}
+    summary = {**summarise(outcomes), "physics": physics, "refine_unresolved": refine_unresolved}
     if plot_path:
         plot_experiment(summary, plot_path)
     if as_json:
@@ -64,7 +69,8 @@ def experiment(
         return
     papers = sorted({p for op in summary["operations"].values() for m in op.values() for p in m["by_paper"]})
     table = Table(title=f"{trials} randomised trials per operation, each in every mode, seed {seed_n}")
-    for col in ("operation", "mode", "success", "95 % CI", "failures", "off time", "dot hidden", *papers):
+    refined_col = ("run again finer",) if refine_unresolved else ()
+    for col in ("operation", "mode", "success", "95 % CI", "failures", "off time", "dot hidden", *refined_col, *papers):
         table.add_column(col)
     for op, per_mode in summary["operations"].items():
         for mode in MODES:
@@ -73,8 +79,10 @@ def experiment(
             off = ", ".join(f"{k} {v}" for k, v in sorted(m["failures_off_time"].items())) or "-"
             hid = m["occluded"]
             hidden = f"{hid['successes']} of {hid['trials']}" if hid["trials"] else "-"
+            again = m["refined"]
+            refined = (f"{again['successes']} of {again['trials']} succeed",) if refine_unresolved else ()
             table.add_row(op, mode, f"{m['success_rate']:.1%}", f"{m['ci95'][0]:.0%}–{m['ci95'][1]:.0%}", fails, off,
-                          hidden, *[f"{m['by_paper'][p]:.0%}" if p in m["by_paper"] else "-" for p in papers])
+                          hidden, *refined, *[f"{m['by_paper'][p]:.0%}" if p in m["by_paper"] else "-" for p in papers])
     s = summary["seed"]
     for mode in MODES:
         if mode not in s:
@@ -82,7 +90,7 @@ def experiment(
         sm = s[mode]
         table.add_row(f"seed paper ({s['operation']})", mode, f"{sm['success_rate']:.1%}",
                       f"{sm['ci95'][0]:.0%}–{sm['ci95'][1]:.0%}", f"{sm['successes']} of {s['trials']}", "", "",
-                      *["" for _ in papers])
+                      *["" for _ in refined_col], *["" for _ in papers])
     console.print(table)
     console.print("off time: failures whose switch came early or late, whatever the sheet then did; dot hidden: "
                   "successes on the draws where a finger hid a dot (docs/experiment.md)")

@@ -271,7 +271,7 @@ def choose_substeps(spec: PaperSpec, q: np.ndarray, hinges: np.ndarray, stiffnes
 # A4 (bench/sim.py); more converge further (docs/physics.md, "Stretching").
 QUADRATIC_STEP_OMEGA = 0.3
 QUADRATIC_SUBSTEPS = 10
-CG_SUBSTEPS = 4  # the fewest with every distance solved together (stretch_cg): h·ω ≤ 0.36 on A4
+CG_SUBSTEPS = 4  # the fewest with every distance solved together (stretch_cg); A4 takes 5 for its h·ω ≤ 0.3
 
 
 def quadratic_substeps(spec: PaperSpec) -> int:

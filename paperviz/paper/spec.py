@@ -41,7 +41,7 @@ PLATE_DRAG_COEFFICIENT = 1.17
 # option (PaperSpec.with_(**LINE_SOLVER), TrialConfig.sheet_solver "lines"), not yet the default.
 LINE_SOLVER = {"bending_energy": "quadratic", "line_sweeps": 1, "grip_sweeps": 4}
 # Every distance solved together each substep by conjugate gradients (paperviz.paper.stretch_cg).
-CG_SOLVER = {"bending_energy": "quadratic", "cg_iterations": 60, "cg_tolerance": 1e-4}
+CG_SOLVER = {"bending_energy": "quadratic", "cg_iterations": 60, "cg_tolerance": 5e-4}
 
 
 def thickness_from_grammage(grammage_g_m2: float) -> float:
@@ -113,7 +113,7 @@ class PaperSpec:
     line_sweeps: int = 0
     grip_sweeps: int = 0
     cg_iterations: int = 0
-    cg_tolerance: float = 1e-4
+    cg_tolerance: float = 5e-4
     bending_energy: BendingEnergyName = "hinge"
     grammage_g_m2: float = field(default=REFERENCE_GRAMMAGE_G_M2)
 

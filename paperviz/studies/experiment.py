@@ -27,6 +27,7 @@ from paperviz.errors import InvalidParameter
 from paperviz.sim.config import TrialConfig
 from paperviz.sim.result import TrialResult
 from paperviz.sim.run import run_trial
+from paperviz.studies.converge import resolution_config
 from paperviz.studies.executors import local_executor
 
 # vision: the seed's camera trigger; predictive: the same, seeing through a lost dot with the
@@ -209,13 +210,21 @@ class Outcome:
     switch_errors_s: dict = field(default_factory=dict)
     switch_timing: dict = field(default_factory=dict)
     predicted_frames: int = 0
+    refined: bool = False  # run again at the finer grid, its fold unresolved on the preset's
 
 
-def _run_one(args: tuple[Draw, str, dict]) -> Outcome:
-    draw, mode, physics = args
-    r: TrialResult = run_trial(replace(draw.config(mode), **physics))
+def _run_one(args: tuple[Draw, str, dict, bool]) -> Outcome:
+    """One draw in one mode; with `refine`, a trial whose fold the preset's grid cannot resolve
+    (crease_verdict "unresolved") is run again at paperviz converge's "fine" resolution, half
+    the spacing and twice the substeps, and that run's outcome counts."""
+    draw, mode, physics, refine = args
+    config = replace(draw.config(mode), **physics)
+    r: TrialResult = run_trial(config)
+    refined = refine and r.crease_verdict == "unresolved"
+    if refined:
+        r = run_trial(resolution_config(config, "fine"))
     return Outcome(draw, mode, r.success, r.failure, dict(r.switch_errors_s), dict(r.switch_timing),
-                   r.predicted_frames)
+                   r.predicted_frames, refined)
 
 
 def operations_of(name: str) -> tuple[str, ...]:
@@ -230,15 +239,16 @@ def operations_of(name: str) -> tuple[str, ...]:
 def run_experiment(
     trials: int, seed: int, *, workers: int | None = None, progress: Callable[[int, int], None] | None = None,
     operations: Sequence[str] = ("one-handed",), executor: Executor | None = None,
-    physics: Mapping[str, str] | None = None,
+    physics: Mapping[str, str] | None = None, refine_unresolved: bool = False,
 ) -> list[Outcome]:
     """Run every draw of each operation in every mode on executor (from
     paperviz.studies.executors.open_executor: local processes or a Ray cluster), or else on `workers`
     local processes (default: every core; 1: in this process); the outcomes in a fixed order
     (operation, draw, mode), whatever runs them. physics: TrialConfig's air, sheet_solver,
-    crease_rule and fingers for every trial (default: the trials' own)."""
+    crease_rule and fingers for every trial (default: the trials' own). refine_unresolved: a
+    trial whose fold the grid cannot resolve is run again on the finer grid (_run_one)."""
     chosen = dict(physics or {})
-    jobs = [(d, m, chosen) for op in operations for d in draws(trials, seed, op) for m in MODES]
+    jobs = [(d, m, chosen, refine_unresolved) for op in operations for d in draws(trials, seed, op) for m in MODES]
     # The longest first keeps every core busy to the end; the order of the results is kept.
     order = sorted(range(len(jobs)), key=lambda k: (jobs[k][1] == "open-loop", k))
     results: list[Outcome | None] = [None] * len(jobs)
@@ -290,6 +300,8 @@ def _mode_summary(mine: list[Outcome]) -> dict:
         "unoccluded": {"trials": len(seen), "successes": sum(o.success for o in seen)},
         # Camera frames with a hidden dot's position predicted, over all the mode's trials.
         "predicted_frames": sum(o.predicted_frames for o in mine),
+        # The trials run again on the finer grid, their fold unresolved on the preset's.
+        "refined": {"trials": sum(o.refined for o in mine), "successes": sum(o.success for o in mine if o.refined)},
     }
 
 

@@ -13,7 +13,7 @@ from paperviz.paper.pinned import GripControl, Keyframes
 from paperviz.paper.solver import step
 from paperviz.paper.spec import CG_SOLVER, LINE_SOLVER, paper_preset
 from paperviz.paper.state import SheetState
-from paperviz.paper.stretch_cg import line_table, project_all
+from paperviz.paper.stretch_cg import NEWTON_SLACK, NEWTON_STEPS, line_table, project_all
 from tests.paper.test_stretch import _held_arch  # the same arched sheet, held level
 
 
@@ -112,3 +112,45 @@ def test_every_distance_together_holds_the_arched_sheet_as_the_converged_sweeps_
     reference_tip, reference_strain = _held_arch(**LINE_SOLVER, substeps=48)
     assert strain < 1e-3 and reference_strain < 1e-3, (strain, reference_strain)
     assert abs(tip - reference_tip) < 0.01, (tip, reference_tip)
+
+
+def _strains(q, table, rest, w):
+    lengths = np.repeat(rest, table[:, 2] - 1)
+    return np.array([abs(np.linalg.norm(q[b] - q[a]) / length - 1.0)
+                     for (a, b), length in zip(_edges(table), lengths) if w[a] + w[b] > 0])
+
+
+def _turned_and_solved(theta, newton):
+    """The A5 sheet held by its α edge and predicted turned about it by theta along the turn's
+    tangent (as a substep of the swing's whip predicts an edge turning fast: every edge
+    stretched by about theta²/2), then solved with up to `newton` Gauss–Newton steps; the
+    largest strain left."""
+    model = build_model(paper_preset("A5"))
+    spec = model.spec
+    table, rest = line_table(model.nx, model.ny, spec.spacing_x_m, spec.spacing_y_m)
+    w = model.particle_inv_mass.copy()
+    held = model.edge_alpha(0)
+    w[held] = 0.0
+    edges, n = int(np.sum(table[:, 2] - 1)), model.particle_count
+    q = model.particle_q_rest.copy()
+    q[:, 2] += theta * (q[:, 1] - q[held, 1].mean())
+    project_all(q, w, table, rest, 1e-9, 1e-4, 500, newton, np.zeros((11, edges)), np.zeros((n, 3)), np.zeros(edges))
+    return _strains(q, table, rest, w).max()
+
+
+def test_a_linearisation_too_far_from_the_sheet_is_followed_by_another_gauss_newton_step():
+    """Turned by 0.24 rad in a substep (2.8 % stretch predicted), one linearised solve, its
+    move capped at MAX_MOVE, leaves 0.6 %: the solver steps again, until no edge is left
+    stretched past NEWTON_SLACK × the tolerance."""
+    tol = 1e-4
+    assert _turned_and_solved(0.24, 1) > 3 * NEWTON_SLACK * tol
+    assert _turned_and_solved(0.24, NEWTON_STEPS) <= NEWTON_SLACK * tol
+
+
+def test_a_further_step_that_makes_the_sheet_worse_is_undone():
+    """Turned by 0.28 rad, a second linearisation from where the capped first left the sheet
+    overshoots (10 % stretch): it is undone, and the sheet is where one step left it, for the
+    next substep to go on from."""
+    one = _turned_and_solved(0.28, 1)
+    assert 0.0 < one < 0.03
+    assert _turned_and_solved(0.28, NEWTON_STEPS) == one

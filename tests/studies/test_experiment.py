@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -181,3 +182,60 @@ def test_the_fixed_timing_is_the_nominal_a4_vision_trials(operation):
     for name, t in r.triggers.items():
         elapsed = t["time_s"] - starts[t["phase"]]
         assert program.phase(t["phase"]).exit.fallback_s == pytest.approx(elapsed, abs=0.002), name
+
+
+def _fake_trials(monkeypatch, verdicts):
+    """run_trial replaced: each call takes the next (crease_verdict, success) and records its config."""
+    from types import SimpleNamespace
+
+    ran, answers = [], iter(verdicts)
+
+    def fake(config):
+        verdict, success = next(answers)
+        ran.append(config)
+        return SimpleNamespace(crease_verdict=verdict, success=success, failure=None if success else "unresolved",
+                               switch_errors_s={}, switch_timing={}, predicted_frames=0)
+
+    monkeypatch.setattr(ex, "run_trial", fake)
+    return ran
+
+
+def test_an_unresolved_trial_is_run_again_on_the_finer_grid_and_that_run_counts(monkeypatch):
+    from paperviz.studies.converge import default_substeps
+
+    draw = draws(1, 0)[0]
+    physics = {"crease_rule": "yield"}
+    ran = _fake_trials(monkeypatch, [("unresolved", False), ("none", True)])
+    out = ex._run_one((draw, "vision", physics, True))
+    assert out.success and out.refined and out.failure is None
+    coarse, fine = ran
+    assert coarse == replace(draw.config("vision"), **physics) and coarse.grid_refinement == 1
+    assert (fine.grid_refinement, fine.substeps) == (2, 2 * default_substeps(coarse))
+    assert fine.crease_rule == "yield" and fine.paper == draw.paper and fine.seed == draw.seed
+
+    ran = _fake_trials(monkeypatch, [("none", True)])
+    assert not ex._run_one((draw, "vision", physics, True)).refined and len(ran) == 1  # resolved: one run
+    ran = _fake_trials(monkeypatch, [("unresolved", False)])
+    out = ex._run_one((draw, "vision", physics, False))
+    assert not out.success and not out.refined and len(ran) == 1  # not asked: the verdict stands
+
+
+def test_the_summary_counts_the_trials_run_again_and_how_they_ended():
+    d = draws(3, 0)
+    outs = [Outcome(d[0], "vision", True, None, refined=True), Outcome(d[1], "vision", False, "crease", refined=True),
+            Outcome(d[2], "vision", True, None)]
+    assert summarise(outs)["vision"]["refined"] == {"trials": 2, "successes": 1}
+
+
+def test_refine_unresolved_reaches_the_experiment_and_its_json(monkeypatch):
+    seen = {}
+
+    def fake_run(trials, seed, **kw):
+        seen.update(kw)
+        return [Outcome(d, mode, True, None) for d in draws(trials, seed) for mode in MODES]
+
+    monkeypatch.setattr(ex, "run_experiment", fake_run)
+    a = run_json("--trials", "1", "--refine-unresolved", "--crease-rule", "yield")
+    assert seen["refine_unresolved"] is True and a["refine_unresolved"] is True
+    assert a["vision"]["refined"] == {"trials": 0, "successes": 0}
+    assert run_json("--trials", "1")["refine_unresolved"] is False
