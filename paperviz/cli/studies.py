@@ -103,6 +103,10 @@ def window(
     paper: Optional[str] = run_option("paper"),
     orientation: Optional[str] = run_option("orientation"),
     trigger: Optional[str] = run_option("trigger"),
+    air: str = AIR_OPTION,
+    sheet_solver: str = SHEET_SOLVER_OPTION,
+    crease_rule: str = CREASE_RULE_OPTION,
+    fingers: str = FINGERS_OPTION,
     from_s: Optional[str] = typer.Option(None, "--from", metavar="SECONDS", help="First offset from the vision "
                                            "trigger, s, ≤ 0 (default: -0.2 one-handed, -0.05 two-handed)."),
     to_s: Optional[str] = typer.Option(None, "--to", metavar="SECONDS", help="Last offset, s, ≥ 0 (default: "
@@ -129,6 +133,7 @@ def window(
     from paperviz.studies.window import describe_window, grid_for, outcome_colour, scan_window
 
     options = run_options({"scenario": scenario, "paper": paper, "orientation": orientation, "trigger": trigger})
+    physics = physics_options(air, sheet_solver, crease_rule, fingers)
     given = {"from": from_s, "to": to_s, "step": step_s}
     seconds: dict[str, float | None] = {}
     for name, text in given.items():
@@ -146,7 +151,7 @@ def window(
     if plot_path is not None:
         checked("--plot", plot_path, check_plot_path)
     console = stdout_console()
-    config = options.to_config()
+    config = dataclasses.replace(options.to_config(), **physics)
     try:
         with trials_executor(cluster, workers, console, as_json) as pool:
             if as_json:
@@ -161,7 +166,7 @@ def window(
     except PaperVizError as err:
         library_error(err)
     if as_json:
-        typer.echo(json.dumps(scan.to_dict()))
+        typer.echo(json.dumps({**scan.to_dict(), "physics": physics}))
         return
     console.print(f"[bold]{scan.scenario}[/bold] on {scan.paper} ({scan.orientation} edge along α): the "
                   f"{scan.vision.get('trigger', 'vision')} trial {'succeeds' if scan.vision['success'] else 'fails: ' + str(scan.vision['failure'])} "

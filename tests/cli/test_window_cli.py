@@ -37,6 +37,8 @@ def no_trials(monkeypatch):
     (["--to", "inf"], "error: --to inf: must be a finite number of seconds"),
     (["--workers", "-1"], "error: --workers -1: must be an integer ≥ 0"),
     (["--plot", "chart.xyz"], "error: --plot chart.xyz: must be a file name ending in"),
+    (["--sheet-solver", "magic"], "error: --sheet-solver magic: must be"),
+    (["--crease-rule", "never"], "error: --crease-rule never: must be"),
 ])
 def test_a_bad_value_exits_2_with_one_line_before_any_trial(no_trials, args, start):
     result = runner.invoke(app, ["window", *args])
@@ -90,3 +92,27 @@ def test_a_small_real_scan_prints_one_json_object_and_a_chart(tmp_path):
     assert t["offsets_s"] == out["offsets_s"] and t["phase"] == "swing-down" and t["edge"] == "beta"
     assert len(t["shapes"]) == len(t["offsets_s"]) and len(t["open_ends"]) == 2 and t["trigger_s"] > 1.0
     assert chart.stat().st_size > 5000
+
+
+def test_the_physics_options_reach_every_trial_of_the_scan_and_its_json(monkeypatch):
+    seen = []
+    t = TriggerScan(trigger="t", phase="swing-down", edge="beta", trigger_s=1.332, elapsed_s=0.17,
+                    offsets_s=[0.0], outcomes=["success"], shapes=[["D", "C", "E", "A"]], switched_s=[1.332],
+                    window_s=[-0.004, 0.06], window_ms=64.0, open_ends=[False, False], refined_s=[])
+
+    def fake_scan(config, grid, **kw):
+        seen.append(config)
+        return WindowScan(scenario="one-handed", paper="A4", orientation="long", grid=grid, resolution_s=0.001,
+                          vision={"success": True, "failure": None, "shape_sequence": ["D", "C", "E", "A"]},
+                          switches={"t": t}, trials=1, wall_s=1.0)
+
+    monkeypatch.setattr(paperviz.studies.window, "scan_window", fake_scan)
+    out = runner.invoke(app, ["window", "--scenario", "one-handed", "--sheet-solver", "cg", "--air", "pressure",
+                              "--crease-rule", "yield", "--fingers", "pads", "--json"])
+    assert out.exit_code == 0, out.output
+    (config,) = seen
+    assert (config.sheet_solver, config.air, config.crease_rule, config.fingers) == ("cg", "pressure", "yield", "pads")
+    physics = json.loads(out.stdout.strip().splitlines()[-1])["physics"]
+    assert physics == {"air": "pressure", "sheet_solver": "cg", "crease_rule": "yield", "fingers": "pads"}
+    runner.invoke(app, ["window", "--scenario", "one-handed", "--json"])
+    assert (seen[-1].sheet_solver, seen[-1].air) == ("hinges", "linear")  # today's physics by default
